@@ -1,0 +1,6 @@
+file(GLOB GRASPML_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
+add_executable(grasp-ml main.cpp ${GRASPML_COMMAND_SOURCES})
+target_include_directories(grasp-ml PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(grasp-ml PRIVATE graspml::graspml CLI11::CLI11)
+install(TARGETS grasp-ml RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/grasp-ml/configs)

@@ -1,0 +1,75 @@
+// grasp-ml: the one executable. Builds the CLI from the table of verbs and is
+// the only place that turns errors into messages and exit codes
+// (0 ok, 1 data or runtime error, 2 usage error).
+#include <clocale>
+#include <cstdio>
+#include <iostream>
+
+#include "commands/commands.hpp"
+#include "graspml/util/config.hpp"
+#include "graspml/util/error.hpp"
+#include "graspml/version.hpp"
+
+namespace graspml::app {
+
+const std::vector<Verb>& verbs() {
+  static const std::vector<Verb> table = {
+      {"ingest", "convert CSV / JSON Lines recordings into grasps.h5", register_ingest},
+      {"info", "describe a grasp-ml file (grasps, features, model, object model)", register_info},
+  };
+  return table;
+}
+
+}  // namespace graspml::app
+
+int main(int argc, char** argv) {
+  // Numbers in every file are written and parsed in the C locale.
+  std::setlocale(LC_ALL, "C");
+  using namespace graspml;
+  CLI::App app{"grasp-ml: learning grasp stability from tactile and joint data (Laaksonen 2012)", "grasp-ml"};
+  app.set_version_flag("--version", std::string("grasp-ml ") + kToolVersion);
+  app.require_subcommand(1);
+  app.fallthrough(false);
+  for (const auto& v : app::verbs()) v.add(app);
+
+  std::string verb = "";
+  try {
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+      return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+      for (auto* sub : app.get_subcommands()) verb = sub->get_name();
+      std::string msg = e.what();
+      if (argc > 1 && std::string(argv[1]).rfind("-", 0) != 0 && verb.empty()) {
+        std::vector<std::string> names;
+        for (const auto& v : app::verbs()) names.push_back(v.name);
+        bool known = false;
+        for (auto& n : names) known |= (n == argv[1]);
+        if (!known) {
+          std::string hint = util::did_you_mean(argv[1], names);
+          msg = std::string("unknown command '") + argv[1] + "'" +
+                (hint.empty() ? "" : " (did you mean '" + hint + "'?)") + "; see grasp-ml --help";
+        }
+      }
+      std::cerr << "grasp-ml" << (verb.empty() ? "" : " " + verb) << ": error: " << msg << "\n";
+      return kExitUsage;
+    }
+  } catch (const Error& e) {
+    for (auto* sub : app.get_subcommands()) verb = sub->get_name();
+    std::cerr << "grasp-ml" << (verb.empty() ? "" : " " + verb) << ": error: " << e.what() << "\n";
+    return e.exit_code();
+  } catch (const std::bad_alloc&) {
+    std::cerr << "grasp-ml: error: out of memory\n";
+    return kExitData;
+  } catch (const std::exception& e) {
+    for (auto* sub : app.get_subcommands()) verb = sub->get_name();
+    std::cerr << "grasp-ml" << (verb.empty() ? "" : " " + verb) << ": error: " << e.what() << "\n";
+    return kExitData;
+  }
+  return kExitOk;
+}
