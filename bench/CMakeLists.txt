@@ -1,0 +1,11 @@
+# Benchmarks (Google Benchmark and side-by-side comparisons). Never run by ctest.
+find_package(benchmark QUIET)
+if(NOT benchmark_FOUND)
+  message(STATUS "Google Benchmark not found: benchmarks skipped")
+  return()
+endif()
+if(TARGET graspml_data)
+  add_executable(bench_store bench_store.cpp)
+  target_link_libraries(bench_store PRIVATE graspml::data benchmark::benchmark)
+  target_compile_definitions(bench_store PRIVATE GRASPML_CONFIG_DIR_DEFAULT="${PROJECT_SOURCE_DIR}/configs")
+endif()

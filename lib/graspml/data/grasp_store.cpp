@@ -1,0 +1,618 @@
+#include "graspml/data/grasp_store.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <iterator>
+#include <limits>
+#include <sstream>
+#include <unordered_set>
+
+#include "graspml/data/hdf5_util.hpp"
+#include "graspml/util/atomic_file.hpp"
+#include "graspml/util/error.hpp"
+
+namespace graspml::data {
+namespace fs = std::filesystem;
+using h5::Handle;
+
+namespace {
+
+const char* const kStringColumns[] = {"id", "object", "object_class", "strategy", "session"};
+constexpr hsize_t kSequenceChunk = 1024;
+
+std::string sensor_path(const TactileSensorSpec& s) { return "/samples/tactile/" + s.name; }
+
+/// Open a file read-only; "-" reads an HDF5 image from stdin into memory
+/// (core driver), so HDF5 files flow through shell pipelines.
+Handle open_readonly(const std::string& path, std::vector<char>* image) {
+  h5::silence_errors();
+  if (path == "-") {
+    std::string bytes((std::istreambuf_iterator<char>(std::cin)), std::istreambuf_iterator<char>());
+    if (bytes.empty()) throw DataError("-", "stdin is empty, expected an HDF5 file");
+    image->assign(bytes.begin(), bytes.end());
+    Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+    H5Pset_fapl_core(fapl, 1 << 20, 0);
+    H5Pset_file_image(fapl, image->data(), image->size());
+    hid_t f = H5Fopen("stdin.h5", H5F_ACC_RDONLY, fapl);
+    if (f < 0) throw FormatError("-", "stdin is not a readable HDF5 file (truncated or another format)");
+    return Handle(f);
+  }
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw IoError(path + ": no such file");
+  if (fs::is_directory(path, ec)) throw IoError(path + ": is a folder, expected an HDF5 file");
+  htri_t is = H5Fis_hdf5(path.c_str());
+  if (is == 0) throw FormatError(path, "not an HDF5 file (expected a grasp-ml HDF5 file)");
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) throw FormatError(path, "cannot open as HDF5 (truncated or corrupt file, or locked by a writer)");
+  return Handle(f);
+}
+
+void check_format(hid_t file, const std::string& path, int* minor) {
+  if (!h5::has_attr(file, "format"))
+    throw FormatError(path, "HDF5 file without a 'format' attribute: not a grasp-ml grasps file");
+  std::string format = h5::read_attr_string(file, "format", path, "/");
+  if (format != kGraspFormatName)
+    throw FormatError(path, "is a '" + format + "' file, expected '" + kGraspFormatName + "'");
+  std::int64_t major = h5::read_attr_int(file, "schema_major", path, "/");
+  std::int64_t mnr = h5::has_attr(file, "schema_minor") ? h5::read_attr_int(file, "schema_minor", path, "/") : 0;
+  if (major != kGraspSchemaMajor)
+    throw FormatError(path, "schema version " + std::to_string(major) + "." + std::to_string(mnr) +
+                                " is not supported; this grasp-ml reads schema " + std::to_string(kGraspSchemaMajor) +
+                                ".x");
+  *minor = static_cast<int>(mnr);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- reader
+
+struct GraspFileReader::Impl {
+  std::string path;
+  std::vector<char> image;  // in-memory file when reading stdin
+  Handle file;
+  HandSpec hand;
+  Provenance prov;
+  int minor = 0;
+  std::vector<SequenceInfo> seqs;
+  std::size_t samples = 0;
+  Handle time, joints;
+  std::vector<Handle> tactile;
+
+  Handle open_dataset(const std::string& p) {
+    if (!h5::exists(file, p)) throw DataError(path + ":" + p, "missing dataset");
+    Handle dapl(H5Pcreate(H5P_DATASET_ACCESS));
+    // A larger chunk cache keeps sequential reads of many short sequences
+    // from decompressing the same chunk again and again.
+    H5Pset_chunk_cache(dapl, 521, 32u << 20, 1.0);
+    return h5::check(H5Dopen2(file, p.c_str(), dapl), path, p, "cannot open dataset");
+  }
+
+  void load() {
+    file = open_readonly(path, &image);
+    check_format(file, path, &minor);
+    hand = HandSpec::from_json(
+        util_parse(h5::read_attr_string(file, "hand_spec", path, "/"), path + ":/ (attribute 'hand_spec')"),
+        path + ":/ (attribute 'hand_spec')");
+    if (h5::has_attr(file, "provenance")) {
+      try {
+        prov = Provenance::from_json(nlohmann::json::parse(h5::read_attr_string(file, "provenance", path, "/")));
+      } catch (const nlohmann::json::exception&) {
+        throw DataError(path + ":/ (attribute 'provenance')", "invalid JSON");
+      }
+    }
+    std::int64_t count = h5::read_attr_int(file, "sequence_count", path, "/");
+    if (count < 0) throw DataError(path + ":/ (attribute 'sequence_count')", "negative sequence count");
+    const auto n = static_cast<std::uint64_t>(count);
+
+    time = open_dataset("/samples/time");
+    joints = open_dataset("/samples/joints");
+    for (const auto& s : hand.sensors) tactile.push_back(open_dataset(sensor_path(s)));
+
+    // Shapes of the per-sample arrays must agree with the hand spec.
+    auto total_rows = h5::dims(time, path, "/samples/time");
+    if (total_rows.size() != 1) throw DataError(path + ":/samples/time", "expected a 1-D array");
+    auto jd = h5::dims(joints, path, "/samples/joints");
+    if (jd.size() != 2 || jd[1] != hand.joints.size())
+      throw DataError(path + ":/samples/joints", "expected shape [N, " + std::to_string(hand.joints.size()) + "]");
+    for (std::size_t s = 0; s < hand.sensors.size(); ++s) {
+      auto d = h5::dims(tactile[s], path, sensor_path(hand.sensors[s]));
+      if (d.size() != 3 || d[1] != static_cast<hsize_t>(hand.sensors[s].rows) ||
+          d[2] != static_cast<hsize_t>(hand.sensors[s].cols))
+        throw DataError(path + ":" + sensor_path(hand.sensors[s]),
+                        "expected shape [N, " + std::to_string(hand.sensors[s].rows) + ", " +
+                            std::to_string(hand.sensors[s].cols) + "] as the hand spec says");
+      if (d[0] < total_rows[0]) total_rows[0] = d[0];
+    }
+    if (jd[0] < total_rows[0]) total_rows[0] = jd[0];
+
+    std::vector<std::int64_t> offset(n), length(n);
+    std::vector<std::int8_t> label(n);
+    std::vector<double> pose(n * 7);
+    Handle d_off = open_dataset("/sequences/offset"), d_len = open_dataset("/sequences/length"),
+           d_lab = open_dataset("/sequences/label"), d_pose = open_dataset("/sequences/pose"),
+           d_extra = open_dataset("/sequences/extra");
+    h5::read_rows(d_off, H5T_NATIVE_INT64, 0, n, offset.data(), path, "/sequences/offset");
+    h5::read_rows(d_len, H5T_NATIVE_INT64, 0, n, length.data(), path, "/sequences/length");
+    h5::read_rows(d_lab, H5T_NATIVE_INT8, 0, n, label.data(), path, "/sequences/label");
+    auto pd = h5::dims(d_pose, path, "/sequences/pose");
+    if (pd.size() != 2 || pd[1] != 7) throw DataError(path + ":/sequences/pose", "expected shape [S, 7]");
+    h5::read_rows(d_pose, H5T_NATIVE_DOUBLE, 0, n, pose.data(), path, "/sequences/pose");
+    std::vector<std::vector<std::string>> strings;
+    for (const char* c : kStringColumns) {
+      std::string p = std::string("/sequences/") + c;
+      Handle d = open_dataset(p);
+      strings.push_back(h5::read_strings(d, 0, n, path, p));
+    }
+    auto extra = h5::read_strings(d_extra, 0, n, path, "/sequences/extra");
+
+    seqs.resize(n);
+    std::int64_t expect = 0;
+    std::unordered_set<std::string> ids;
+    for (std::uint64_t i = 0; i < n; ++i) {
+      SequenceInfo& si = seqs[i];
+      const std::string where = path + ":/sequences (sequence " + std::to_string(i) + ")";
+      si.id = strings[0][i];
+      si.object = strings[1][i];
+      si.object_class = strings[2][i];
+      si.strategy = strings[3][i];
+      si.session = strings[4][i];
+      if (!ids.insert(si.id).second) throw DataError(where, "duplicate sequence id '" + si.id + "'");
+      if (label[i] < -1 || label[i] > 1)
+        throw DataError(where, "label " + std::to_string(label[i]) + " is not 1, 0 or -1");
+      si.label = static_cast<Label>(label[i]);
+      si.offset = offset[i];
+      si.length = length[i];
+      if (offset[i] != expect || length[i] <= 0)
+        throw DataError(where, "offset " + std::to_string(offset[i]) + " / length " + std::to_string(length[i]) +
+                                   " inconsistent (expected offset " + std::to_string(expect) + ", length > 0)");
+      expect += length[i];
+      const double* p = &pose[i * 7];
+      if (!std::isnan(p[0])) si.pose = Pose{p[0], p[1], p[2], p[3], p[4], p[5], p[6]};
+      try {
+        si.extra = nlohmann::json::parse(extra[i]);
+      } catch (const nlohmann::json::exception&) {
+        throw DataError(path + ":/sequences/extra (sequence " + std::to_string(i) + ")", "invalid JSON");
+      }
+    }
+    if (static_cast<hsize_t>(expect) > total_rows[0])
+      throw DataError(path + ":/samples", "sequences need " + std::to_string(expect) + " samples, the file holds " +
+                                              std::to_string(total_rows[0]) + " (truncated file?)");
+    samples = static_cast<std::size_t>(expect);
+  }
+
+  static nlohmann::json util_parse(const std::string& text, const std::string& where) {
+    try {
+      return nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception&) {
+      throw DataError(where, "invalid JSON");
+    }
+  }
+
+  std::vector<GraspSequence> read_block(std::size_t first, std::size_t count, std::int64_t t0_in_first = -1,
+                                        std::int64_t n_in_first = -1) const {
+    std::vector<GraspSequence> out;
+    if (count == 0) return out;
+    if (first + count > seqs.size()) throw UsageError("sequence index out of range");
+    std::uint64_t s0 = static_cast<std::uint64_t>(seqs[first].offset);
+    std::uint64_t s1 = static_cast<std::uint64_t>(seqs[first + count - 1].offset + seqs[first + count - 1].length);
+    if (t0_in_first >= 0) {  // a sub-range of one sequence
+      s0 += static_cast<std::uint64_t>(t0_in_first);
+      s1 = s0 + static_cast<std::uint64_t>(n_in_first);
+    }
+    const std::uint64_t ns = s1 - s0;
+    const std::size_t J = hand.joints.size();
+    std::vector<double> tbuf(ns);
+    std::vector<float> jbuf(ns * J);
+    h5::read_rows(time, H5T_NATIVE_DOUBLE, s0, ns, tbuf.data(), path, "/samples/time");
+    if (J > 0) h5::read_rows(joints, H5T_NATIVE_FLOAT, s0, ns, jbuf.data(), path, "/samples/joints");
+    std::vector<std::vector<float>> tac(hand.sensors.size());
+    for (std::size_t s = 0; s < hand.sensors.size(); ++s) {
+      tac[s].resize(ns * static_cast<std::size_t>(hand.sensors[s].taxel_count()));
+      h5::read_rows(tactile[s], H5T_NATIVE_FLOAT, s0, ns, tac[s].data(), path, sensor_path(hand.sensors[s]));
+    }
+    out.reserve(count);
+    std::uint64_t pos = 0;
+    for (std::size_t i = first; i < first + count; ++i) {
+      const SequenceInfo& si = seqs[i];
+      GraspSequence g;
+      g.id = si.id;
+      g.object = si.object;
+      g.object_class = si.object_class;
+      g.strategy = si.strategy;
+      g.session = si.session;
+      g.label = si.label;
+      g.pose = si.pose;
+      g.extra = si.extra;
+      const std::uint64_t len = t0_in_first >= 0 ? ns : static_cast<std::uint64_t>(si.length);
+      g.time.assign(tbuf.begin() + static_cast<std::ptrdiff_t>(pos), tbuf.begin() + static_cast<std::ptrdiff_t>(pos + len));
+      g.joints.assign(jbuf.begin() + static_cast<std::ptrdiff_t>(pos * J),
+                      jbuf.begin() + static_cast<std::ptrdiff_t>((pos + len) * J));
+      g.tactile.resize(hand.sensors.size());
+      for (std::size_t s = 0; s < hand.sensors.size(); ++s) {
+        const std::size_t n = static_cast<std::size_t>(hand.sensors[s].taxel_count());
+        g.tactile[s].assign(tac[s].begin() + static_cast<std::ptrdiff_t>(pos * n),
+                            tac[s].begin() + static_cast<std::ptrdiff_t>((pos + len) * n));
+      }
+      pos += len;
+      out.push_back(std::move(g));
+    }
+    return out;
+  }
+};
+
+GraspFileReader::GraspFileReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  impl_->path = path;
+  impl_->load();
+}
+GraspFileReader::~GraspFileReader() = default;
+GraspFileReader::GraspFileReader(GraspFileReader&&) noexcept = default;
+GraspFileReader& GraspFileReader::operator=(GraspFileReader&&) noexcept = default;
+
+const std::string& GraspFileReader::path() const { return impl_->path; }
+const HandSpec& GraspFileReader::hand() const { return impl_->hand; }
+const Provenance& GraspFileReader::provenance() const { return impl_->prov; }
+int GraspFileReader::schema_minor() const { return impl_->minor; }
+std::size_t GraspFileReader::sequence_count() const { return impl_->seqs.size(); }
+std::size_t GraspFileReader::sample_count() const { return impl_->samples; }
+const std::vector<SequenceInfo>& GraspFileReader::sequences() const { return impl_->seqs; }
+
+GraspSequence GraspFileReader::read_sequence(std::size_t i) const { return std::move(impl_->read_block(i, 1)[0]); }
+
+std::vector<GraspSequence> GraspFileReader::read_sequences(std::size_t first, std::size_t count) const {
+  return impl_->read_block(first, count);
+}
+
+GraspSequence GraspFileReader::read_samples(std::size_t i, std::size_t t0, std::size_t n) const {
+  if (i >= impl_->seqs.size()) throw UsageError("sequence index out of range");
+  if (n == 0 || t0 + n > static_cast<std::size_t>(impl_->seqs[i].length))
+    throw UsageError("sample range out of range for sequence '" + impl_->seqs[i].id + "'");
+  return std::move(impl_->read_block(i, 1, static_cast<std::int64_t>(t0), static_cast<std::int64_t>(n))[0]);
+}
+
+Dataset GraspFileReader::read_all() const {
+  Dataset ds;
+  ds.hand = impl_->hand;
+  ds.provenance = impl_->prov;
+  ds.sequences.reserve(impl_->seqs.size());
+  constexpr std::size_t kBlock = 512;
+  for (std::size_t i = 0; i < impl_->seqs.size(); i += kBlock) {
+    auto block = impl_->read_block(i, std::min(kBlock, impl_->seqs.size() - i));
+    std::move(block.begin(), block.end(), std::back_inserter(ds.sequences));
+  }
+  return ds;
+}
+
+// ---------------------------------------------------------------- writing core
+
+namespace {
+
+/// An open grasps.h5 being written: creation, reopening for append, and the
+/// block append that both GraspFileWriter and GraspFileAppender use.
+struct H5GraspFile {
+  std::string path;     // the file HDF5 writes (a temporary file for the writer)
+  std::string display;  // the name people know (for messages)
+  HandSpec hand;
+  Handle file, time, joints;
+  std::vector<Handle> tactile;
+  Handle off, len, lab, pose, extra;
+  std::vector<Handle> strings;
+  std::uint64_t n_seq = 0, n_samples = 0;
+
+  static hsize_t chunk_rows_for(std::size_t row_bytes, const WriteOptions& opt) {
+    std::size_t rows = opt.chunk_bytes / std::max<std::size_t>(row_bytes, 1);
+    return static_cast<hsize_t>(std::clamp<std::size_t>(rows, 16, 65536));
+  }
+
+  void create(const HandSpec& h, const Provenance& prov, const WriteOptions& opt) {
+    h5::silence_errors();
+    hand = h;
+    Handle fcpl(H5Pcreate(H5P_FILE_CREATE));
+    // Never reuse freed file space: an append that rewrites a partly filled
+    // chunk then puts it at the end of the file instead of over space that the
+    // last committed metadata may still point to, which keeps every committed
+    // sequence intact if the process dies mid-append (docs/data-format.md).
+    H5Pset_file_space_strategy(fcpl, H5F_FSPACE_STRATEGY_NONE, 0, 1);
+    // With the default (earliest) format bounds this gives superblock v2,
+    // which h5py and HDF5 1.8 read and which has no "file open for write"
+    // flag that would lock a file after a killed writer.
+    hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl, H5P_DEFAULT);
+    if (f < 0) throw IoError(display + ": cannot create HDF5 file");
+    file = Handle(f);
+    h5::write_attr_string(file, "format", kGraspFormatName);
+    h5::write_attr_int(file, "schema_major", kGraspSchemaMajor);
+    h5::write_attr_int(file, "schema_minor", kGraspSchemaMinor);
+    h5::write_attr_int(file, "sequence_count", 0);
+    h5::write_attr_string(file, "hand_spec", hand.to_json().dump());
+    h5::write_attr_string(file, "provenance", prov.to_json().dump());
+    Handle gs(H5Gcreate2(file, "/samples", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    Handle gt(H5Gcreate2(file, "/samples/tactile", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    Handle gq(H5Gcreate2(file, "/sequences", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    if (!gs.valid() || !gt.valid() || !gq.valid()) throw IoError(display + ": cannot create groups");
+    const int lvl = opt.deflate_level;
+    h5::create_extendible(file, "/samples/time", H5T_IEEE_F64LE, {}, chunk_rows_for(8, opt), lvl, display);
+    h5::create_extendible(file, "/samples/joints", H5T_IEEE_F32LE, {hand.joints.size()},
+                          chunk_rows_for(4 * std::max<std::size_t>(hand.joints.size(), 1), opt), lvl, display);
+    for (const auto& s : hand.sensors)
+      h5::create_extendible(file, sensor_path(s), H5T_IEEE_F32LE,
+                            {static_cast<hsize_t>(s.rows), static_cast<hsize_t>(s.cols)},
+                            chunk_rows_for(4 * static_cast<std::size_t>(s.taxel_count()), opt), lvl, display);
+    h5::create_extendible(file, "/sequences/offset", H5T_STD_I64LE, {}, kSequenceChunk, lvl, display);
+    h5::create_extendible(file, "/sequences/length", H5T_STD_I64LE, {}, kSequenceChunk, lvl, display);
+    h5::create_extendible(file, "/sequences/label", H5T_STD_I8LE, {}, kSequenceChunk, lvl, display);
+    h5::create_extendible(file, "/sequences/pose", H5T_IEEE_F64LE, {7}, kSequenceChunk, lvl, display);
+    Handle st = h5::vlen_string_type();
+    for (const char* c : kStringColumns)
+      h5::create_extendible(file, std::string("/sequences/") + c, st, {}, kSequenceChunk, 0, display);
+    h5::create_extendible(file, "/sequences/extra", st, {}, kSequenceChunk, 0, display);
+    open_datasets();
+  }
+
+  /// Open an existing file for appending. Anything past the committed
+  /// sequence count (left by an append that was killed) is cut off first.
+  void open_existing(std::unordered_set<std::string>* ids) {
+    h5::silence_errors();
+    {
+      GraspFileReader r(path);  // validates format, schema and consistency
+      hand = r.hand();
+      n_seq = r.sequence_count();
+      n_samples = r.sample_count();
+      for (const auto& s : r.sequences()) ids->insert(s.id);
+    }
+    hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    if (f < 0) throw IoError(display + ": cannot open for appending (read-only, or locked by another writer)");
+    file = Handle(f);
+    open_datasets();
+    truncate_to_committed();
+  }
+
+  void open_datasets() {
+    auto open = [&](const std::string& p) {
+      hid_t d = H5Dopen2(file, p.c_str(), H5P_DEFAULT);
+      if (d < 0) throw DataError(display + ":" + p, "missing dataset");
+      return Handle(d);
+    };
+    time = open("/samples/time");
+    joints = open("/samples/joints");
+    tactile.clear();
+    for (const auto& s : hand.sensors) tactile.push_back(open(sensor_path(s)));
+    off = open("/sequences/offset");
+    len = open("/sequences/length");
+    lab = open("/sequences/label");
+    pose = open("/sequences/pose");
+    extra = open("/sequences/extra");
+    strings.clear();
+    for (const char* c : kStringColumns) strings.push_back(open(std::string("/sequences/") + c));
+  }
+
+  void set_rows(hid_t d, const std::string& p, std::uint64_t rows) {
+    auto dm = h5::dims(d, display, p);
+    if (dm[0] == rows) return;
+    dm[0] = rows;
+    if (H5Dset_extent(d, dm.data()) < 0) throw IoError(display + ":" + p + ": cannot resize dataset");
+  }
+
+  void truncate_to_committed() {
+    set_rows(time, "/samples/time", n_samples);
+    set_rows(joints, "/samples/joints", n_samples);
+    for (std::size_t s = 0; s < hand.sensors.size(); ++s) set_rows(tactile[s], sensor_path(hand.sensors[s]), n_samples);
+    set_rows(off, "/sequences/offset", n_seq);
+    set_rows(len, "/sequences/length", n_seq);
+    set_rows(lab, "/sequences/label", n_seq);
+    set_rows(pose, "/sequences/pose", n_seq);
+    set_rows(extra, "/sequences/extra", n_seq);
+    for (std::size_t k = 0; k < strings.size(); ++k) set_rows(strings[k], std::string("/sequences/") + kStringColumns[k], n_seq);
+  }
+
+  /// Write a block of sequences: samples first, then the per-sequence
+  /// columns, and last the committed count, so a reader never sees a
+  /// sequence whose samples are not all there.
+  void append_block(const std::vector<const GraspSequence*>& block) {
+    if (block.empty()) return;
+    std::uint64_t ns = 0;
+    for (auto* g : block) ns += g->length();
+    const std::size_t J = hand.joints.size();
+    std::vector<double> tbuf;
+    tbuf.reserve(ns);
+    std::vector<float> jbuf;
+    jbuf.reserve(ns * J);
+    for (auto* g : block) {
+      tbuf.insert(tbuf.end(), g->time.begin(), g->time.end());
+      jbuf.insert(jbuf.end(), g->joints.begin(), g->joints.end());
+    }
+    h5::append_rows(time, H5T_NATIVE_DOUBLE, n_samples, ns, tbuf.data(), display, "/samples/time");
+    h5::append_rows(joints, H5T_NATIVE_FLOAT, n_samples, ns, J ? jbuf.data() : nullptr, display, "/samples/joints");
+    for (std::size_t s = 0; s < hand.sensors.size(); ++s) {
+      std::vector<float> buf;
+      buf.reserve(ns * static_cast<std::size_t>(hand.sensors[s].taxel_count()));
+      for (auto* g : block) buf.insert(buf.end(), g->tactile[s].begin(), g->tactile[s].end());
+      h5::append_rows(tactile[s], H5T_NATIVE_FLOAT, n_samples, ns, buf.data(), display, sensor_path(hand.sensors[s]));
+    }
+    const std::size_t nb = block.size();
+    std::vector<std::int64_t> o(nb), l(nb);
+    std::vector<std::int8_t> lb(nb);
+    std::vector<double> p(nb * 7, std::numeric_limits<double>::quiet_NaN());
+    std::vector<std::vector<std::string>> cols(std::size(kStringColumns));
+    std::vector<std::string> ex;
+    std::uint64_t pos = n_samples;
+    for (std::size_t i = 0; i < nb; ++i) {
+      const GraspSequence& g = *block[i];
+      o[i] = static_cast<std::int64_t>(pos);
+      l[i] = static_cast<std::int64_t>(g.length());
+      pos += g.length();
+      lb[i] = static_cast<std::int8_t>(g.label);
+      if (g.pose) {
+        const Pose& q = *g.pose;
+        double v[7] = {q.x, q.y, q.z, q.qw, q.qx, q.qy, q.qz};
+        std::copy(v, v + 7, &p[i * 7]);
+      }
+      cols[0].push_back(g.id);
+      cols[1].push_back(g.object);
+      cols[2].push_back(g.object_class);
+      cols[3].push_back(g.strategy);
+      cols[4].push_back(g.session);
+      ex.push_back(g.extra.is_null() ? "{}" : g.extra.dump());
+    }
+    h5::append_rows(off, H5T_NATIVE_INT64, n_seq, nb, o.data(), display, "/sequences/offset");
+    h5::append_rows(len, H5T_NATIVE_INT64, n_seq, nb, l.data(), display, "/sequences/length");
+    h5::append_rows(lab, H5T_NATIVE_INT8, n_seq, nb, lb.data(), display, "/sequences/label");
+    h5::append_rows(pose, H5T_NATIVE_DOUBLE, n_seq, nb, p.data(), display, "/sequences/pose");
+    for (std::size_t k = 0; k < cols.size(); ++k)
+      h5::append_strings(strings[k], n_seq, cols[k], display, std::string("/sequences/") + kStringColumns[k]);
+    h5::append_strings(extra, n_seq, ex, display, "/sequences/extra");
+    n_seq += nb;
+    n_samples += ns;
+    h5::write_attr_int(file, "sequence_count", static_cast<std::int64_t>(n_seq));
+  }
+
+  void flush(bool sync) {
+    if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) throw IoError(display + ": flush failed (disk full?)");
+    if (sync) util::fsync_path(path);
+  }
+
+  void close() {
+    if (!file.valid()) return;
+    tactile.clear();
+    strings.clear();
+    for (Handle* h : {&time, &joints, &off, &len, &lab, &pose, &extra}) h->reset();
+    herr_t st = H5Fclose(file.release());
+    if (st < 0) throw IoError(display + ": closing failed (disk full?)");
+  }
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------- writer
+
+struct GraspFileWriter::Impl {
+  util::AtomicOutput out;
+  H5GraspFile h5;
+  WriteOptions opt;
+  std::vector<GraspSequence> buffer;
+  std::size_t buffered_samples = 0, count = 0;
+  std::unordered_set<std::string> ids;
+  bool committed = false;
+  explicit Impl(const std::string& path) : out(path) {}
+
+  void flush_buffer() {
+    std::vector<const GraspSequence*> ptrs;
+    for (auto& g : buffer) ptrs.push_back(&g);
+    h5.append_block(ptrs);
+    buffer.clear();
+    buffered_samples = 0;
+  }
+};
+
+GraspFileWriter::GraspFileWriter(const std::string& path, const HandSpec& hand, const Provenance& prov,
+                                 const WriteOptions& opt)
+    : impl_(std::make_unique<Impl>(path)) {
+  hand.validate(path);
+  impl_->opt = opt;
+  impl_->h5.path = impl_->out.temp_path();
+  impl_->h5.display = path;
+  impl_->h5.create(hand, prov, opt);
+}
+
+GraspFileWriter::~GraspFileWriter() {
+  if (impl_ && !impl_->committed) {
+    try {
+      impl_->h5.close();
+    } catch (...) {
+    }
+  }
+}
+
+void GraspFileWriter::append(const GraspSequence& seq) {
+  seq.validate(impl_->h5.hand, impl_->h5.display + " (sequence '" + seq.id + "')");
+  if (!impl_->ids.insert(seq.id).second)
+    throw DataError(impl_->h5.display, "duplicate sequence id '" + seq.id + "'");
+  impl_->buffered_samples += seq.length();
+  impl_->buffer.push_back(seq);
+  ++impl_->count;
+  if (impl_->buffered_samples >= 16384) impl_->flush_buffer();
+}
+
+std::size_t GraspFileWriter::sequence_count() const { return impl_->count; }
+
+void GraspFileWriter::commit() {
+  impl_->flush_buffer();
+  impl_->h5.flush(false);
+  impl_->h5.close();
+  impl_->out.commit();
+  impl_->committed = true;
+}
+
+// ---------------------------------------------------------------- appender
+
+struct GraspFileAppender::Impl {
+  H5GraspFile h5;
+  WriteOptions opt;
+  std::unordered_set<std::string> ids;
+};
+
+GraspFileAppender::GraspFileAppender(const std::string& path, const HandSpec& hand, const Provenance& prov,
+                                     const WriteOptions& opt)
+    : impl_(std::make_unique<Impl>()) {
+  if (path == "-") throw UsageError("appending needs a file, not stdout");
+  hand.validate(path);
+  impl_->opt = opt;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    // Create the empty file atomically, then append to it in place.
+    GraspFileWriter w(path, hand, prov, opt);
+    w.commit();
+  }
+  impl_->h5.path = path;
+  impl_->h5.display = path;
+  impl_->h5.open_existing(&impl_->ids);
+  std::string diff;
+  if (!impl_->h5.hand.compatible_with(hand, &diff, true))
+    throw DataError(path, "cannot append: the file is for hand '" + impl_->h5.hand.name + "', not '" + hand.name +
+                              "' (" + diff + ")");
+}
+
+GraspFileAppender::~GraspFileAppender() {
+  try {
+    close();
+  } catch (...) {
+  }
+}
+
+void GraspFileAppender::append(const GraspSequence& seq) {
+  if (!impl_->h5.file.valid()) throw Error("append after close");
+  seq.validate(impl_->h5.hand, impl_->h5.display + " (sequence '" + seq.id + "')");
+  if (impl_->ids.count(seq.id)) throw DataError(impl_->h5.display, "duplicate sequence id '" + seq.id + "'");
+  impl_->h5.append_block({&seq});
+  impl_->h5.flush(impl_->opt.fsync_each_append);
+  impl_->ids.insert(seq.id);
+}
+
+std::size_t GraspFileAppender::sequence_count() const { return impl_->h5.n_seq; }
+
+void GraspFileAppender::close() {
+  if (!impl_ || !impl_->h5.file.valid()) return;
+  impl_->h5.flush(impl_->opt.fsync_each_append);
+  impl_->h5.close();
+}
+
+// ---------------------------------------------------------------- whole files
+
+void write_dataset(const std::string& path, const Dataset& ds, const WriteOptions& opt) {
+  GraspFileWriter w(path, ds.hand, ds.provenance, opt);
+  for (const auto& s : ds.sequences) w.append(s);
+  w.commit();
+}
+
+Dataset read_dataset(const std::string& path) { return GraspFileReader(path).read_all(); }
+
+std::string hdf5_format_name(const std::string& path) {
+  std::vector<char> image;
+  Handle f = open_readonly(path, &image);
+  if (!h5::has_attr(f, "format")) return "";
+  return h5::read_attr_string(f, "format", path, "/");
+}
+
+}  // namespace graspml::data

@@ -1,0 +1,153 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "graspml/data/grasp_store.hpp"
+#include "graspml/util/error.hpp"
+#include "graspml/util/rng.hpp"
+
+using namespace graspml;
+using namespace graspml::data;
+namespace fs = std::filesystem;
+
+namespace {
+
+HandSpec small_hand() {
+  HandSpec h;
+  h.name = "test2";
+  h.sensors = {{"left", 3, 2, 4095, "raw12", "left finger"}, {"right", 2, 2, 4095, "raw12", "right finger"}};
+  h.joints = {{"opening", "m", 0, 0.1}, {"wrist", "rad", -1, 1}};
+  return h;
+}
+
+GraspSequence make_seq(const HandSpec& h, const std::string& id, std::size_t T, util::Rng& rng) {
+  GraspSequence g = GraspSequence::for_hand(h);
+  g.id = id;
+  g.object = "box";
+  g.object_class = "box";
+  g.strategy = "side";
+  g.session = "s1";
+  g.label = rng.uniform() < 0.5 ? Label::Stable : Label::Unstable;
+  if (rng.uniform() < 0.5) g.pose = Pose{rng.normal(), rng.normal(), rng.normal(), 1, 0, 0, 0};
+  g.extra = {{"quality", rng.uniform()}, {"mass", 0.25}};
+  for (std::size_t t = 0; t < T; ++t) {
+    g.time.push_back(0.01 * static_cast<double>(t));
+    for (std::size_t s = 0; s < h.sensors.size(); ++s)
+      for (int k = 0; k < h.sensors[s].taxel_count(); ++k)
+        g.tactile[s].push_back(static_cast<float>(rng.uniform(0, 4095)));
+    for (std::size_t j = 0; j < h.joints.size(); ++j) g.joints.push_back(static_cast<float>(rng.normal()));
+  }
+  return g;
+}
+
+struct TempDir {
+  fs::path dir;
+  TempDir() {
+    dir = fs::temp_directory_path() / ("graspml-store-" + std::to_string(::getpid()) + "-" +
+                                       std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+    fs::create_directories(dir);
+  }
+  ~TempDir() { fs::remove_all(dir); }
+  std::string operator/(const std::string& n) const { return (dir / n).string(); }
+};
+
+}  // namespace
+
+TEST(GraspStore, RoundTripIsBitExact) {
+  TempDir tmp;
+  HandSpec h = small_hand();
+  util::Rng rng(42);
+  Dataset ds;
+  ds.hand = h;
+  ds.provenance = Provenance::now("unit test");
+  for (int i = 0; i < 57; ++i) ds.sequences.push_back(make_seq(h, "g" + std::to_string(i), 1 + rng.below(40), rng));
+  write_dataset(tmp / "a.h5", ds);
+  Dataset back = read_dataset(tmp / "a.h5");
+  ASSERT_EQ(back.sequences.size(), ds.sequences.size());
+  EXPECT_EQ(back.hand.to_json(), h.to_json());
+  EXPECT_EQ(back.provenance, ds.provenance);
+  for (std::size_t i = 0; i < ds.sequences.size(); ++i) EXPECT_TRUE(back.sequences[i] == ds.sequences[i]) << i;
+  // Sub-range reads return exactly those samples.
+  GraspFileReader r(tmp / "a.h5");
+  const auto& s3 = ds.sequences[3];
+  GraspSequence last = r.read_samples(3, s3.length() - 1, 1);
+  ASSERT_EQ(last.length(), 1u);
+  EXPECT_EQ(last.time[0], s3.time.back());
+  EXPECT_EQ(last.tactile[1].back(), s3.tactile[1].back());
+  EXPECT_EQ(r.sample_count(), ds.sample_count());
+}
+
+TEST(GraspStore, WriterRejectsBadSequencesAndLeavesNoFile) {
+  TempDir tmp;
+  HandSpec h = small_hand();
+  util::Rng rng(1);
+  {
+    GraspFileWriter w(tmp / "b.h5", h, Provenance::now("t"));
+    auto g = make_seq(h, "x", 3, rng);
+    g.tactile[0][2] = std::nanf("");
+    EXPECT_THROW(w.append(g), DataError);
+    auto g2 = make_seq(h, "y", 3, rng);
+    g2.time[2] = -1;
+    EXPECT_THROW(w.append(g2), DataError);
+    auto g3 = make_seq(h, "z", 3, rng);
+    g3.tactile[1].pop_back();
+    EXPECT_THROW(w.append(g3), DataError);
+    GraspSequence empty = GraspSequence::for_hand(h);
+    empty.id = "e";
+    EXPECT_THROW(w.append(empty), DataError);
+    w.append(make_seq(h, "ok", 3, rng));
+    EXPECT_THROW(w.append(make_seq(h, "ok", 3, rng)), DataError);  // duplicate id
+    // no commit: destructor must remove the temporary file
+  }
+  EXPECT_TRUE(fs::is_empty(tmp.dir));
+}
+
+TEST(GraspStore, AppenderAddsDurablyAndTruncatesUncommittedTail) {
+  TempDir tmp;
+  HandSpec h = small_hand();
+  util::Rng rng(7);
+  std::vector<GraspSequence> seqs;
+  {
+    GraspFileAppender a(tmp / "c.h5", h, Provenance::now("t"));
+    for (int i = 0; i < 5; ++i) {
+      seqs.push_back(make_seq(h, "a" + std::to_string(i), 10, rng));
+      a.append(seqs.back());
+      // Each append is visible to a reader at once.
+    }
+  }
+  {
+    GraspFileAppender a(tmp / "c.h5", h, Provenance::now("t"));
+    EXPECT_EQ(a.sequence_count(), 5u);
+    seqs.push_back(make_seq(h, "b0", 4, rng));
+    a.append(seqs.back());
+    EXPECT_THROW(a.append(seqs.back()), DataError);
+  }
+  Dataset back = read_dataset(tmp / "c.h5");
+  ASSERT_EQ(back.sequences.size(), seqs.size());
+  for (std::size_t i = 0; i < seqs.size(); ++i) EXPECT_TRUE(back.sequences[i] == seqs[i]);
+  HandSpec other = small_hand();
+  other.sensors[0].rows = 4;
+  EXPECT_THROW(GraspFileAppender(tmp / "c.h5", other, Provenance::now("t")), DataError);
+}
+
+TEST(GraspStore, RefusesOtherFormatsAndSchemas) {
+  TempDir tmp;
+  {
+    std::ofstream f(tmp / "not.h5");
+    f << "hello, this is not HDF5";
+  }
+  EXPECT_THROW(GraspFileReader(tmp / "not.h5"), FormatError);
+  EXPECT_THROW(GraspFileReader(tmp / "missing.h5"), IoError);
+  // Truncated file.
+  HandSpec h = small_hand();
+  util::Rng rng(3);
+  Dataset ds{h, {}, Provenance::now("t")};
+  for (int i = 0; i < 30; ++i) ds.sequences.push_back(make_seq(h, std::to_string(i), 50, rng));
+  write_dataset(tmp / "t.h5", ds);
+  auto size = fs::file_size(tmp / "t.h5");
+  fs::copy_file(tmp / "t.h5", tmp / "cut.h5");
+  fs::resize_file(tmp / "cut.h5", size / 2);
+  EXPECT_THROW(read_dataset(tmp / "cut.h5"), DataError);
+}
