@@ -1,0 +1,368 @@
+// Classifier behaviour (thesis 4.2, Figs 4.1-4.5): separability, probability
+// quality, persistence and bad input for every classifier of the registry.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "graspml/learn/adaboost.hpp"
+#include "graspml/learn/classifier.hpp"
+#include "graspml/learn/cross_validation.hpp"
+#include "graspml/learn/gmm.hpp"
+#include "graspml/learn/knn.hpp"
+#include "graspml/learn/svm.hpp"
+#include "graspml/util/error.hpp"
+#include "graspml/util/rng.hpp"
+
+using namespace graspml;
+using namespace graspml::learn;
+
+namespace {
+
+struct Data {
+  Matrix X;
+  std::vector<int> y;
+};
+
+// Two Gaussian blobs centred at (-1.5, -1.5) and (1.5, 1.5), σ = 0.5: a linearly separable set (Fig. 4.1a).
+Data linear_set(int n, std::uint64_t seed) {
+  util::Rng rng(seed);
+  Data d{Matrix(n, 2), std::vector<int>(n)};
+  for (int i = 0; i < n; ++i) {
+    const int c = i % 2;
+    const double m = c ? 1.5 : -1.5;
+    d.X(i, 0) = static_cast<float>(rng.normal(m, 0.5));
+    d.X(i, 1) = static_cast<float>(rng.normal(m, 0.5));
+    d.y[i] = c;
+  }
+  return d;
+}
+
+// XOR (Fig. 4.1b): four clusters at (±1, ±1), σ = 0.25, label 1 when x·y > 0.
+Data xor_set(int n, std::uint64_t seed) {
+  util::Rng rng(seed);
+  Data d{Matrix(n, 2), std::vector<int>(n)};
+  for (int i = 0; i < n; ++i) {
+    const double sx = (i & 1) ? 1 : -1, sy = (i & 2) ? 1 : -1;
+    d.X(i, 0) = static_cast<float>(rng.normal(sx, 0.25));
+    d.X(i, 1) = static_cast<float>(rng.normal(sy, 0.25));
+    d.y[i] = sx * sy > 0 ? 1 : 0;
+  }
+  return d;
+}
+
+double accuracy(const Classifier& c, const Data& d) {
+  const auto p = c.predict(d.X);
+  int ok = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) ok += p[i] == d.y[i];
+  return static_cast<double>(ok) / static_cast<double>(p.size());
+}
+
+std::unique_ptr<Classifier> fitted(const std::string& type, const Data& d, nlohmann::json params = nlohmann::json::object()) {
+  auto c = make_classifier(type, params);
+  c->fit(d.X, d.y);
+  return c;
+}
+
+class EveryClassifier : public ::testing::TestWithParam<std::string> {};
+
+}  // namespace
+
+TEST(Registry, NamesAndDefaultsFromTable42) {
+  EXPECT_EQ(classifier_names(), (std::vector<std::string>{"svm", "adaboost", "knn", "gmm"}));
+  EXPECT_DOUBLE_EQ(make_classifier("svm")->params()["C"].get<double>(), 0.4);
+  EXPECT_DOUBLE_EQ(make_classifier("svm")->params()["gamma"].get<double>(), 0.03);
+  EXPECT_EQ(make_classifier("adaboost")->params()["rounds"], 200);
+  EXPECT_EQ(make_classifier("adaboost")->params()["max_depth"], 1);
+  EXPECT_EQ(make_classifier("knn")->params()["k"], 3);
+  EXPECT_EQ(make_classifier("gmm")->params()["max_components"], 19);
+}
+
+TEST(Registry, UnknownNamesAndBadValuesAreUsageErrors) {
+  try {
+    make_classifier("svn");
+    FAIL();
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("did you mean 'svm'"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(make_classifier("svm", {{"C", -1}}), UsageError);
+  EXPECT_THROW(make_classifier("svm", {{"Cc", 1}}), UsageError);
+  EXPECT_THROW(make_classifier("knn", {{"k", 0}}), UsageError);
+  EXPECT_THROW(make_classifier("adaboost", {{"variant", "modest"}}), UsageError);
+  EXPECT_THROW(make_classifier("gmm", {{"covariance", "spherical"}}), UsageError);
+}
+
+TEST_P(EveryClassifier, SeparatesALinearlySeparableSet) {
+  const auto train = linear_set(200, 1), test = linear_set(400, 2);
+  auto c = fitted(GetParam(), train);
+  EXPECT_GE(accuracy(*c, test), 0.99) << GetParam();
+}
+
+TEST_P(EveryClassifier, SolvesXor) {
+  // Stumps are an additive model f1(x) + f2(y), which cannot represent XOR
+  // (see AdaBoostStumpsCannotSolveXor); AdaBoost solves it with depth-2 trees
+  // as in Fig. 4.3b. The SVM's Table 4.2 γ = 0.03 gives a kernel far wider than
+  // the clusters; C = 10 lets the wide kernel bend enough (Fig. 4.2b).
+  nlohmann::json p = nlohmann::json::object();
+  if (GetParam() == "adaboost") p["max_depth"] = 2;
+  if (GetParam() == "svm") p["C"] = 10.0;
+  const auto train = xor_set(400, 3), test = xor_set(400, 4);
+  auto c = fitted(GetParam(), train, p);
+  EXPECT_GE(accuracy(*c, test), 0.97) << GetParam();
+}
+
+TEST(AdaBoost, StumpsCannotSolveXor) {
+  const auto train = xor_set(400, 3), test = xor_set(400, 4);
+  auto c = fitted("adaboost", train);
+  EXPECT_LE(accuracy(*c, test), 0.8);
+}
+
+TEST_P(EveryClassifier, SaveLoadPredictIsBitIdentical) {
+  const auto train = xor_set(300, 5), test = xor_set(300, 6);
+  nlohmann::json p = nlohmann::json::object();
+  if (GetParam() == "adaboost") p["max_depth"] = 2;
+  auto c = fitted(GetParam(), train, p);
+  const std::string text = save_classifier(*c).dump();
+  auto d = load_classifier(nlohmann::json::parse(text), "test");
+  EXPECT_EQ(d->type(), GetParam());
+  EXPECT_EQ(d->dims(), 2);
+  for (Eigen::Index i = 0; i < test.X.rows(); ++i) {
+    const double a = c->probability(test.X.row(i).data()), b = d->probability(test.X.row(i).data());
+    ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << GetParam() << " row " << i << ": " << a << " vs " << b;
+    ASSERT_EQ(c->predict(test.X.row(i).data()), d->predict(test.X.row(i).data()));
+  }
+  // Saving the loaded model again gives the same state.
+  EXPECT_EQ(save_classifier(*d).dump(), text);
+}
+
+TEST_P(EveryClassifier, ProbabilityAndLabelAgree) {
+  const auto train = linear_set(200, 7), test = xor_set(200, 8);
+  auto c = fitted(GetParam(), train);
+  for (Eigen::Index i = 0; i < test.X.rows(); ++i) {
+    const double p = c->probability(test.X.row(i).data());
+    ASSERT_GE(p, 0.0);
+    ASSERT_LE(p, 1.0);
+    if (std::abs(p - 0.5) > 1e-9) ASSERT_EQ(c->predict(test.X.row(i).data()), p > 0.5 ? 1 : 0);
+  }
+}
+
+TEST_P(EveryClassifier, RejectsBadTrainingData) {
+  auto c = make_classifier(GetParam());
+  Data d = linear_set(40, 9);
+  EXPECT_THROW(c->fit(Matrix(0, 2), {}), DataError);
+  std::vector<int> one(d.y.size(), 1);
+  try {
+    c->fit(d.X, one);
+    FAIL();
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("only one class"), std::string::npos) << e.what();
+  }
+  Data nan = d;
+  nan.X(5, 1) = std::nanf("");
+  try {
+    c->fit(nan.X, nan.y);
+    FAIL();
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("sample 5, feature 1"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(c->fit(d.X, std::vector<int>(3, 0)), DataError);
+  EXPECT_FALSE(c->fitted());
+}
+
+INSTANTIATE_TEST_SUITE_P(Learn, EveryClassifier, ::testing::Values("svm", "adaboost", "knn", "gmm"));
+
+TEST(Knn, FewerSamplesThanKIsAnError) {
+  Matrix X(2, 1);
+  X << 0, 1;
+  auto c = make_classifier("knn", {{"k", 3}});
+  try {
+    c->fit(X, {0, 1});
+    FAIL();
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("k = 3 needs at least 3"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Knn, HandComputedVotes) {
+  // Points on a line: 0,1,2 unstable; 10,11,12 stable. Query 2.4: neighbours 2, 1, 0
+  // → P = 0; query 6.9: 10, 11, 2 (distances 3.1, 4.1, 4.9) → 2/3 stable.
+  Matrix X(6, 1);
+  X << 0, 1, 2, 10, 11, 12;
+  for (const char* alg : {"kdtree", "brute"}) {
+    auto c = make_classifier("knn", {{"algorithm", alg}});
+    c->fit(X, {0, 0, 0, 1, 1, 1});
+    const float q1 = 2.4f, q2 = 6.9f;
+    EXPECT_DOUBLE_EQ(c->probability(&q1), 0.0) << alg;
+    EXPECT_NEAR(c->probability(&q2), 2.0 / 3.0, 1e-12) << alg;
+    EXPECT_EQ(c->predict(&q2), 1);
+  }
+}
+
+TEST(Knn, KdTreeAndLinearScanAgree) {
+  util::Rng rng(11);
+  Matrix X(500, 5), Q(200, 5);
+  std::vector<int> y(500);
+  for (Eigen::Index i = 0; i < X.size(); ++i) X.data()[i] = static_cast<float>(rng.normal());
+  for (Eigen::Index i = 0; i < Q.size(); ++i) Q.data()[i] = static_cast<float>(rng.normal());
+  for (int i = 0; i < 500; ++i) y[i] = X(i, 0) * X(i, 1) > 0 ? 1 : 0;
+  auto a = make_classifier("knn", {{"algorithm", "kdtree"}});
+  auto b = make_classifier("knn", {{"algorithm", "brute"}});
+  a->fit(X, y);
+  b->fit(X, y);
+  EXPECT_TRUE(dynamic_cast<KnnClassifier&>(*a).uses_kdtree());
+  EXPECT_FALSE(dynamic_cast<KnnClassifier&>(*b).uses_kdtree());
+  EXPECT_EQ(a->probability(Q), b->probability(Q));
+}
+
+TEST(Gmm, BicChoosesTheTrueNumberOfComponents) {
+  // Class 1 has three well separated clusters, class 0 one: BIC must pick 3 and 1.
+  util::Rng rng(12);
+  const int n = 600;
+  Matrix X(n, 2);
+  std::vector<int> y(n);
+  const double cx[3] = {-6, 0, 6};
+  for (int i = 0; i < n; ++i) {
+    y[i] = i % 2;
+    const double mx = y[i] ? cx[(i / 2) % 3] : 0.0, my = y[i] ? 5.0 : -5.0;
+    X(i, 0) = static_cast<float>(rng.normal(mx, 0.7));
+    X(i, 1) = static_cast<float>(rng.normal(my, 0.7));
+  }
+  auto c = make_classifier("gmm");
+  c->fit(X, y);
+  auto& g = dynamic_cast<GmmClassifier&>(*c);
+  EXPECT_EQ(g.components(0), 1);
+  EXPECT_EQ(g.components(1), 3);
+  EXPECT_NEAR(g.prior(1), 0.5, 1e-12);
+}
+
+TEST(Gmm, SingleGaussianMatchesClosedForm) {
+  // One component: EM's answer is the sample mean and the (biased) sample
+  // covariance plus reg_covar on the diagonal.
+  Eigen::MatrixXd X(4, 2);
+  X << 0, 0, 2, 0, 0, 2, 2, 2;
+  EmOptions o;
+  o.components = 1;
+  o.reg_covar = 0.5;
+  const auto g = fit_gaussian_mixture(X, o);
+  EXPECT_NEAR(g.means(0, 0), 1.0, 1e-12);
+  EXPECT_NEAR(g.means(0, 1), 1.0, 1e-12);
+  EXPECT_NEAR(g.covariances[0](0, 0), 1.5, 1e-12);
+  EXPECT_NEAR(g.covariances[0](0, 1), 0.0, 1e-12);
+  // log N(x=μ) = -log(2π) - 0.5 log det Σ, det Σ = 1.5².
+  const float mu[2] = {1.f, 1.f};
+  EXPECT_NEAR(g.log_density(mu), -std::log(2 * M_PI) - std::log(1.5), 1e-9);
+}
+
+TEST(Gmm, FewerSamplesThanComponentsIsAnError) {
+  Data d = linear_set(8, 13);
+  auto c = make_classifier("gmm", {{"components", 5}});
+  try {
+    c->fit(d.X, d.y);
+    FAIL();
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("fewer than gmm.components = 5"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Calibration, BrierScoreNearBayesOptimalOnOverlappingClasses) {
+  // Two overlapping Gaussians N(±0.75·1, I) in 2-D: the Bayes posterior is
+  // σ(1.5 (x1 + x2)). Probabilistic classifiers must come within 0.02 of the
+  // Bayes-optimal Brier score on held-out data.
+  auto make = [](int n, std::uint64_t seed) {
+    util::Rng rng(seed);
+    Data d{Matrix(n, 2), std::vector<int>(n)};
+    for (int i = 0; i < n; ++i) {
+      d.y[i] = i % 2;
+      const double m = d.y[i] ? 0.75 : -0.75;
+      d.X(i, 0) = static_cast<float>(rng.normal(m, 1));
+      d.X(i, 1) = static_cast<float>(rng.normal(m, 1));
+    }
+    return d;
+  };
+  const auto train = make(1000, 14), test = make(4000, 15);
+  double bayes = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const double p = 1 / (1 + std::exp(-1.5 * (test.X(i, 0) + test.X(i, 1))));
+    bayes += (p - test.y[i]) * (p - test.y[i]);
+  }
+  bayes /= 4000;
+  for (const char* type : {"svm", "gmm"}) {
+    auto c = fitted(type, train);
+    const auto p = c->probability(test.X);
+    double brier = 0;
+    for (int i = 0; i < 4000; ++i) brier += (p[i] - test.y[i]) * (p[i] - test.y[i]);
+    brier /= 4000;
+    EXPECT_LT(brier, bayes + 0.02) << type << " Brier " << brier << " vs Bayes " << bayes;
+    EXPECT_GT(brier, bayes - 0.02) << type;  // cannot beat Bayes by more than sampling noise
+  }
+}
+
+TEST(CrossValidation, StratifiedFoldsAreBalancedAndSeeded) {
+  std::vector<int> y(103);
+  for (int i = 0; i < 103; ++i) y[i] = i < 40 ? 1 : 0;
+  const auto f = stratified_folds(y, 10, 7);
+  EXPECT_EQ(f, stratified_folds(y, 10, 7));
+  EXPECT_NE(f, stratified_folds(y, 10, 8));
+  for (int k = 0; k < 10; ++k) {
+    int n = 0, n1 = 0;
+    for (int i = 0; i < 103; ++i)
+      if (f[i] == k) {
+        ++n;
+        n1 += y[i];
+      }
+    EXPECT_GE(n, 10);
+    EXPECT_LE(n, 11);
+    EXPECT_GE(n1, 4);
+    EXPECT_LE(n1, 5);
+  }
+  EXPECT_THROW(stratified_folds(y, 1, 1), UsageError);
+}
+
+TEST(CrossValidation, FormatsLikeSvmTrain) {
+  EXPECT_EQ(format_cv_accuracy(97.5), "Cross Validation Accuracy = 97.5%");
+  EXPECT_EQ(format_cv_accuracy(100.0 * 2 / 3), "Cross Validation Accuracy = 66.6667%");
+}
+
+TEST(Svm, ProbabilitiesEqualLibsvmSvmPredict) {
+  // Export the model in libsvm's format and run Debian's svm-predict -b 1 on
+  // the same samples (written with %.9g, exact for float): labels must be
+  // equal and probabilities equal to svm-predict's printed precision (%g).
+  if (std::system("command -v svm-predict > /dev/null 2>&1") != 0) GTEST_SKIP() << "libsvm-tools not installed";
+  const auto train = xor_set(300, 16), test = xor_set(200, 17);
+  auto c = fitted("svm", train, {{"C", 10.0}});
+  const std::string dir = ::testing::TempDir();
+  const std::string model = dir + "/graspml_svm.model", data = dir + "/graspml_svm.data", out = dir + "/graspml_svm.out";
+  dynamic_cast<SvmClassifier&>(*c).write_libsvm_model(model);
+  {
+    std::ofstream f(data);
+    char buf[64];
+    for (Eigen::Index i = 0; i < test.X.rows(); ++i) {
+      f << test.y[i];
+      for (int j = 0; j < 2; ++j) {
+        std::snprintf(buf, sizeof buf, " %d:%.9g", j + 1, static_cast<double>(test.X(i, j)));
+        f << buf;
+      }
+      f << "\n";
+    }
+  }
+  ASSERT_EQ(std::system(("svm-predict -b 1 " + data + " " + model + " " + out + " > /dev/null").c_str()), 0);
+  std::ifstream f(out);
+  std::string header;
+  std::getline(f, header);  // "labels 1 0" (libsvm's label order)
+  std::istringstream hs(header);
+  std::string word;
+  int l0, l1;
+  hs >> word >> l0 >> l1;
+  ASSERT_EQ(word, "labels");
+  for (Eigen::Index i = 0; i < test.X.rows(); ++i) {
+    int label;
+    double p0, p1;
+    ASSERT_TRUE(static_cast<bool>(f >> label >> p0 >> p1));
+    const double stable = l0 == 1 ? p0 : p1;
+    EXPECT_EQ(label, c->predict(test.X.row(i).data())) << i;
+    EXPECT_NEAR(stable, c->probability(test.X.row(i).data()), 1e-6 + 1e-5 * stable) << i;
+  }
+}
