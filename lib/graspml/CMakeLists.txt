@@ -4,8 +4,14 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/version.hpp.in ${PROJECT_BINARY_DIR}/
 # Each folder has its own CMakeLists.txt calling graspml_module(); folders not yet
 # written are skipped.
 set(GRASPML_MODULES util data features learn eval temporal gp plan hw sim action)
+# GRASPML_ONLY_MODULES="util;data" builds a subset (for working on one module
+# while others are broken or slow to build).
+set(GRASPML_ONLY_MODULES "" CACHE STRING "build only these modules (empty: all)")
 set(GRASPML_PRESENT_MODULES "")
 foreach(m IN LISTS GRASPML_MODULES)
+  if(GRASPML_ONLY_MODULES AND NOT m IN_LIST GRASPML_ONLY_MODULES)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${m}/CMakeLists.txt)
     add_subdirectory(${m})
     list(APPEND GRASPML_PRESENT_MODULES ${m})
