@@ -517,13 +517,21 @@ void ingest_jsonl(const std::string& path, std::istream& in, const HandSpec& han
 void ingest_file(const std::string& path, const HandSpec& hand, const IngestMapping& mapping,
                  const std::string& default_session, const std::function<void(GraspSequence&&)>& sink) {
   check_mapping_names(mapping, hand, "mapping");
-  const InputFormat fmt = detect_format(path, mapping);
   std::ifstream file;
   std::istream* in = &std::cin;
   if (path != "-") {
     file.open(path, std::ios::binary);
     if (!file) throw IoError(path + ": cannot open: " + std::strerror(errno));
     in = &file;
+  }
+  InputFormat fmt;
+  if (path == "-" && !mapping.format) {
+    // stdin has no name to go by: JSON Lines start with '{', CSV with a header.
+    int c;
+    while ((c = in->peek()) != EOF && std::isspace(c)) in->get();
+    fmt = in->peek() == '{' ? InputFormat::JsonLines : InputFormat::CsvLong;
+  } else {
+    fmt = detect_format(path, mapping);
   }
   if (fmt == InputFormat::JsonLines) ingest_jsonl(path, *in, hand, default_session, sink);
   else ingest_csv(path, *in, hand, mapping, fmt, default_session, sink);
