@@ -22,24 +22,30 @@ using h5::Handle;
 namespace {
 
 const char* const kStringColumns[] = {"id", "object", "object_class", "strategy", "session"};
-constexpr hsize_t kSequenceChunk = 1024;
+constexpr hsize_t kSequenceChunk = 256;
 
 std::string sensor_path(const TactileSensorSpec& s) { return "/samples/tactile/" + s.name; }
 
 /// Open a file read-only; "-" reads an HDF5 image from stdin into memory
 /// (core driver), so HDF5 files flow through shell pipelines.
+Handle open_image(const std::vector<char>& image, const std::string& name) {
+  h5::silence_errors();
+  if (image.size() < 8 || std::string(image.data(), 8) != "\x89HDF\r\n\x1a\n")
+    throw FormatError(name, image.empty() ? "empty input, expected an HDF5 file" : "not an HDF5 file");
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+  H5Pset_fapl_core(fapl, 1 << 20, 0);
+  H5Pset_file_image(fapl, const_cast<char*>(image.data()), image.size());
+  hid_t f = H5Fopen("memory.h5", H5F_ACC_RDONLY, fapl);
+  if (f < 0) throw FormatError(name, "not a readable HDF5 file (truncated or corrupt)");
+  return Handle(f);
+}
+
 Handle open_readonly(const std::string& path, std::vector<char>* image) {
   h5::silence_errors();
   if (path == "-") {
     std::string bytes((std::istreambuf_iterator<char>(std::cin)), std::istreambuf_iterator<char>());
-    if (bytes.empty()) throw DataError("-", "stdin is empty, expected an HDF5 file");
     image->assign(bytes.begin(), bytes.end());
-    Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
-    H5Pset_fapl_core(fapl, 1 << 20, 0);
-    H5Pset_file_image(fapl, image->data(), image->size());
-    hid_t f = H5Fopen("stdin.h5", H5F_ACC_RDONLY, fapl);
-    if (f < 0) throw FormatError("-", "stdin is not a readable HDF5 file (truncated or another format)");
-    return Handle(f);
+    return open_image(*image, "-");
   }
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError(path + ": no such file");
@@ -92,7 +98,7 @@ struct GraspFileReader::Impl {
   }
 
   void load() {
-    file = open_readonly(path, &image);
+    file = image.empty() ? open_readonly(path, &image) : open_image(image, path);
     check_format(file, path, &minor);
     hand = HandSpec::from_json(
         util_parse(h5::read_attr_string(file, "hand_spec", path, "/"), path + ":/ (attribute 'hand_spec')"),
@@ -248,6 +254,17 @@ GraspFileReader::GraspFileReader(const std::string& path) : impl_(std::make_uniq
   impl_->path = path;
   impl_->load();
 }
+GraspFileReader::GraspFileReader() : impl_(std::make_unique<Impl>()) {}
+
+GraspFileReader GraspFileReader::from_memory(std::vector<char> image, const std::string& name) {
+  if (image.empty()) throw FormatError(name, "empty input, expected an HDF5 file");
+  GraspFileReader r;
+  r.impl_->path = name;
+  r.impl_->image = std::move(image);
+  r.impl_->load();
+  return r;
+}
+
 GraspFileReader::~GraspFileReader() = default;
 GraspFileReader::GraspFileReader(GraspFileReader&&) noexcept = default;
 GraspFileReader& GraspFileReader::operator=(GraspFileReader&&) noexcept = default;

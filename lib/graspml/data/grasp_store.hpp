@@ -43,7 +43,7 @@ struct SequenceInfo {
 
 struct WriteOptions {
   int deflate_level = 1;       ///< 0 = no compression; 1 is fast and tactile images compress well
-  std::size_t chunk_bytes = 256 * 1024;  ///< target size of one chunk of a sample array
+  std::size_t chunk_bytes = 64 * 1024;  ///< target size of one chunk of a sample array
   bool fsync_each_append = true;         ///< appender: fsync after each sequence (power-loss safety)
 };
 
@@ -53,6 +53,8 @@ struct WriteOptions {
 class GraspFileReader {
  public:
   explicit GraspFileReader(const std::string& path);
+  /// Read an HDF5 file image held in memory; `name` is used in messages.
+  static GraspFileReader from_memory(std::vector<char> image, const std::string& name);
   ~GraspFileReader();
   GraspFileReader(GraspFileReader&&) noexcept;
   GraspFileReader& operator=(GraspFileReader&&) noexcept;
@@ -74,6 +76,7 @@ class GraspFileReader {
   Dataset read_all() const;
 
  private:
+  GraspFileReader();
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

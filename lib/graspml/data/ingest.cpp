@@ -533,9 +533,16 @@ void ingest_file(const std::string& path, const HandSpec& hand, const IngestMapp
   } else {
     fmt = detect_format(path, mapping);
   }
-  if (fmt == InputFormat::JsonLines) ingest_jsonl(path, *in, hand, default_session, sink);
-  else ingest_csv(path, *in, hand, mapping, fmt, default_session, sink);
-  if (in->bad()) throw IoError(path + ": read error");
+  ingest_stream(*in, path, fmt, hand, mapping, default_session, sink);
+}
+
+void ingest_stream(std::istream& in, const std::string& name, InputFormat fmt, const HandSpec& hand,
+                   const IngestMapping& mapping, const std::string& default_session,
+                   const std::function<void(GraspSequence&&)>& sink) {
+  check_mapping_names(mapping, hand, "mapping");
+  if (fmt == InputFormat::JsonLines) ingest_jsonl(name, in, hand, default_session, sink);
+  else ingest_csv(name, in, hand, mapping, fmt, default_session, sink);
+  if (in.bad()) throw IoError(name + ": read error");
 }
 
 }  // namespace graspml::data

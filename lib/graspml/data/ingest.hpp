@@ -6,6 +6,7 @@
 /// The column mapping format is documented in docs/data-format.md; examples
 /// are in configs/ingest/.
 #include <functional>
+#include <istream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -52,5 +53,11 @@ InputFormat detect_format(const std::string& path, const IngestMapping& mapping)
 /// column (one session per input file). Throws DataError naming file:line.
 void ingest_file(const std::string& path, const HandSpec& hand, const IngestMapping& mapping,
                  const std::string& default_session, const std::function<void(GraspSequence&&)>& sink);
+
+/// The same from an open stream; `name` is used in messages. The format must
+/// be known (no file name to detect it from).
+void ingest_stream(std::istream& in, const std::string& name, InputFormat format, const HandSpec& hand,
+                   const IngestMapping& mapping, const std::string& default_session,
+                   const std::function<void(GraspSequence&&)>& sink);
 
 }  // namespace graspml::data
