@@ -8,7 +8,7 @@ GRASPML_APT_PACKAGES="cmake ninja-build g++ clang libclang-rt-14-dev pkg-config
   libsvm-dev libsvm-tools libopencv-dev libeigen3-dev libhdf5-dev hdf5-tools libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libgl-dev libnlopt-dev libnlopt-cxx-dev libpugixml-dev
   python3-h5py python3-numpy python3-sklearn python3-matplotlib python3-skimage parallel
-  libnanoflann-dev"
+  libnanoflann-dev python3-statsmodels"
 
 graspml_root() { cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd; }
 
