@@ -1,0 +1,1 @@
+graspml_module(hw DEPS graspml::data Threads::Threads)
