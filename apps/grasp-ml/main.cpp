@@ -16,6 +16,9 @@ const std::vector<Verb>& verbs() {
   static const std::vector<Verb> table = {
       {"ingest", "convert CSV / JSON Lines recordings into grasps.h5", register_ingest},
       {"info", "describe a grasp-ml file (grasps, features, model, object model)", register_info},
+#if GRASPML_HAS_SIM
+      {"record", "record grasps from a simulated hand (MuJoCo) or a JSON-Lines bridge into grasps.h5", register_record},
+#endif
   };
   return table;
 }

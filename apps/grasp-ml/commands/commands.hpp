@@ -21,5 +21,6 @@ const std::vector<Verb>& verbs();
 // One line per verb, in the order of the data flow (ARCHITECTURE.md).
 void register_ingest(CLI::App& parent);
 void register_info(CLI::App& parent);
+void register_record(CLI::App& parent);
 
 }  // namespace graspml::app

@@ -145,8 +145,8 @@ json ExtractSpec::default_json() { return util::load_json_file(util::config_path
 ExtractSpec ExtractSpec::from_json(const json& j) {
   if (!j.is_object()) throw UsageError("features spec must be a JSON object");
   check_keys(j, {"version", "representations", "joints", "sensors", "samples", "histogram", "partition", "lbp", "pca",
-                 "normalise"},
-             "");
+                 "normalise", "per_feature_rate"},
+             "");  // per_feature_rate: options of `extract --per-feature-rate`, not part of the spec
   const int version = get<int>(j, "version", "", kSpecVersion);
   if (version < 1 || version > kSpecVersion)
     throw FormatError("features spec", "version " + std::to_string(version) + " is newer than this tool (" +
