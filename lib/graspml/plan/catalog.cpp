@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "graspml/plan/analytic2d.hpp"
+#include "graspml/plan/gp_adapter.hpp"
 #include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
 
@@ -10,10 +11,15 @@ namespace graspml::plan {
 
 std::shared_ptr<const ObjectModel> make_object_model(const std::string& object, const nlohmann::json& config,
                                                      const std::string& where) {
-  if (object.size() > 4 && object.substr(object.size() - 4) == ".gpm")
+  if (object.size() > 4 && object.substr(object.size() - 4) == ".gpm") {
+#if GRASPML_PLAN_HAS_GP
+    return GpObjectModel::load(object);
+#else
     throw UsageError("object model '" + object +
-                     "': GP object models (lib/graspml/gp) are not available to plan in this build; use an "
-                     "analytic object from " + where + " \"objects\"");
+                     "': GP object models (lib/graspml/gp) are not part of this build; use an analytic object "
+                     "from " + where + " \"objects\"");
+#endif
+  }
   if (!config.contains("objects") || !config["objects"].is_object())
     throw UsageError(where + ": missing the \"objects\" table");
   const auto& objects = config["objects"];

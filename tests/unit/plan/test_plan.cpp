@@ -488,7 +488,7 @@ TEST(Config, ShippedPlanJsonLoadsAndBadKeysAreRejected) {
   EXPECT_EQ(c.prior.sigma, Pose(0.3, 0.3, 6));
   for (const auto& name : {"rect6x2", "rect4x2", "bar8x1"}) EXPECT_NO_THROW(make_object_model(name, j, "plan.json"));
   EXPECT_THROW(make_object_model("rect6x3", j, "plan.json"), UsageError);
-  EXPECT_THROW(make_object_model("cube.gpm", j, "plan.json"), UsageError);
+  EXPECT_THROW(make_object_model("missing-cube.gpm", j, "plan.json"), graspml::Error);
   nlohmann::json bad = j.at("planner");
   bad["particels"] = 10;
   EXPECT_THROW(PlannerConfig::from_json(bad, "x.json"), UsageError);
