@@ -297,7 +297,8 @@ SimDriver::SimDriver(const SimOptions& opt) : opt_(opt), impl_(std::make_unique<
     if (!(get_num(I.cfg, k, I.where) >= 1)) throw UsageError(std::string(k) + " must be at least 1");
   const int condim = static_cast<int>(get_num(I.cfg, "sim.condim", I.where));
   if (condim != 1 && condim != 3 && condim != 4 && condim != 6) throw UsageError("sim.condim must be 1, 3, 4 or 6");
-  I.spec = data::HandSpec::load(I.cfg.at("hand_spec").get<std::string>());
+  const bool proximal = I.cfg.at("hand").value("proximal_sensors", false);
+  I.spec = data::HandSpec::load(I.cfg.at(proximal ? "hand_spec_proximal" : "hand_spec").get<std::string>());
   I.layout = opt.hand == "pjg" ? build_pjg(I.cfg.at("hand"), opt.strategy, condim)
                                : build_3f(I.cfg.at("hand"), opt.strategy, condim);
   const double speed_scale = I.cfg.at("protocol").value("close_speed_scale", 1.0);
@@ -457,6 +458,10 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
     d->ctrl[I.a_preset[k]] = I.layout.preset[k].target;
     d->qpos[m->jnt_qposadr[m->actuator_trnid[2 * I.a_preset[k]]]] = I.layout.preset[k].target;
   }
+  // Coupled joints (equality constraints) start consistent.
+  for (int e = 0; e < m->neq; ++e)
+    if (m->eq_type[e] == mjEQ_JOINT && m->eq_obj2id[e] >= 0)
+      d->qpos[m->jnt_qposadr[m->eq_obj1id[e]]] = d->qpos[m->jnt_qposadr[m->eq_obj2id[e]]];
   // Gravity compensation of the arm (the lift slide carries the whole hand).
   const double g = -m->opt.gravity[2];
   d->qfrc_applied[I.dof_lift] = g * (m->body_subtreemass[I.b_lift]);
@@ -504,8 +509,8 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
     mj_step(m, d);
     out.max_contacts = std::max<double>(out.max_contacts, d->ncon);
     if (recording) {
-      t_rec += dt;
-      if (++step_count % every == 0) take_sample();
+      t_rec = ++step_count * dt;  // a multiple of dt, no accumulated rounding
+      if (step_count % every == 0) take_sample();
     }
   };
   auto run_for = [&](double T, const std::function<void(double)>& ctl) {

@@ -98,7 +98,92 @@ HandLayout build_pjg(const json& h, const std::string& strategy, int condim) {
   return L;
 }
 
-}  // namespace graspml::sim
-namespace graspml::sim {
-HandLayout build_3f(const nlohmann::json&, const std::string&, int) { throw UsageError("sim:3f: not available yet"); }
+HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
+  // An SDH-like hand (thesis 4.5.1): thumb opposite two fingers whose bases
+  // turn together by j0 (0 = parallel to each other, facing the thumb; 60 deg
+  // = tripod); each finger a proximal and a distal hinge; 13x6 taxels on each
+  // distal link and, optionally, 14x6 on each proximal link. Finger axes and
+  // taxel rows point along +z (towards the object); row 0 is at the tip.
+  HandLayout L;
+  const double p = h.at("pitch"), r = p / 2;
+  const int drows = h.at("distal_rows"), prows = h.at("proximal_rows"), cols = h.at("cols");
+  const bool prox = h.value("proximal_sensors", false);
+  const double Lp = h.at("proximal_length"), Ld = h.at("distal_length"), base = h.at("base_offset");
+  const double palm = h.at("palm_distance"), fm = h.at("finger_mass"), mu = h.at("hand_friction");
+  const double kp_p = h.at("proximal_kp"), kp_d = h.at("distal_kp"), damp = h.at("joint_damping");
+  const double half_w = cols * p / 2, t = 0.006;
+  const json& pre = h.at("preshape_j0_deg");
+  const double j0 = pre.value(strategy, 0.0) * 3.14159265358979323846 / 180.0;
+  std::ostringstream b, a, s, e;
+  b.precision(9);
+  a.precision(9);
+  b << "<geom name=\"palm\" type=\"box\" size=\"" << v3(base + 0.02, base + 0.02, 0.01) << "\" pos=\""
+    << v3(0, 0, -palm - 0.01) << "\" condim=\"" << condim << "\" friction=\"" << mu << " 0.005 0.0001\"/>\n";
+  struct Finger {
+    std::string name;
+    double x, y;
+    double turn;  // sign of the base rotation by j0; 0 = fixed (thumb)
+  };
+  const Finger fingers[3] = {{"f1", -base, base * 0.8, -1}, {"thumb", base, 0, 0}, {"f3", -base, -base * 0.8, +1}};
+  auto link = [&](const std::string& nm, double len, int rows, bool sensed) {
+    // Link along +z from the joint; inner face (towards the object) at +x.
+    b << "<geom name=\"link_" << nm << "\" type=\"box\" size=\"" << v3(t / 2, half_w + 0.002, len / 2) << "\" pos=\""
+      << v3(-2 * r - t / 2, 0, len / 2) << "\" condim=\"" << condim << "\" friction=\"" << mu
+      << " 0.005 0.0001\" mass=\"0\"/>\n";
+    if (sensed) {
+      taxel_pad(b, s, nm, rows, cols, p, len / 2, 1.0, condim, mu);
+      L.sensors.push_back({nm, rows, cols});
+    }
+  };
+  for (const auto& f : fingers) {
+    // Base frame: x = inward (towards the hand axis), z = approach.
+    b << "<body name=\"base_" << f.name << "\" pos=\"" << v3(f.x, f.y, -palm) << "\" euler=\"0 0 "
+      << (f.x > 0 ? 3.14159265358979323846 : 0.0) << "\">\n";
+    if (f.turn != 0) {
+      const std::string jn = f.name == "f1" ? "j0_rotation" : "j0_f3";
+      b << "<joint name=\"" << jn << "\" type=\"hinge\" axis=\"0 0 " << f.turn << "\" range=\"0 1.5708\" limited=\"true\" "
+        << "damping=\"0.5\" armature=\"0.01\"/>\n";
+      b << "<inertial pos=\"0 0 0\" mass=\"0.02\" diaginertia=\"1e-5 1e-5 1e-5\"/>\n";
+    }
+    b << "<body name=\"prox_" << f.name << "\">\n"
+      << "<joint name=\"jp_" << f.name << "\" type=\"hinge\" axis=\"0 1 0\" range=\"-0.6 1.6\" limited=\"true\" damping=\""
+      << damp << "\" armature=\"0.001\"/>\n"
+      << "<inertial pos=\"" << v3(-0.005, 0, Lp / 2) << "\" mass=\"" << fm << "\" diaginertia=\"4e-5 4e-5 1e-5\"/>\n";
+    link(f.name + "_proximal", Lp, prows, prox);
+    b << "<body name=\"dist_" << f.name << "\" pos=\"" << v3(0, 0, Lp) << "\">\n"
+      << "<joint name=\"jd_" << f.name << "\" type=\"hinge\" axis=\"0 1 0\" range=\"-0.3 1.6\" limited=\"true\" damping=\""
+      << damp << "\" armature=\"0.001\"/>\n"
+      << "<inertial pos=\"" << v3(-0.005, 0, Ld / 2) << "\" mass=\"" << fm * 0.7 << "\" diaginertia=\"2e-5 2e-5 5e-6\"/>\n";
+    link(f.name + "_distal", Ld, drows, true);
+    b << "</body>\n</body>\n</body>\n";
+    for (const char* part : {"p", "d"}) {
+      const std::string j = std::string("j") + part + "_" + f.name;
+      a << "<position name=\"a_" << j << "\" joint=\"" << j << "\" kp=\"" << (part[0] == 'p' ? kp_p : kp_d)
+        << "\" forcelimited=\"true\" forcerange=\"-1 1\"/>\n";
+      const bool is_p = part[0] == 'p';
+      L.closing.push_back({"a_" + j, j, is_p ? h.value("proximal_open", -0.3) : h.value("distal_open", 0.0),
+                           is_p ? h.value("proximal_closed", 1.4) : h.value("distal_closed", 1.4),
+                           is_p ? h.value("proximal_speed", 1.2) : h.value("distal_speed", 1.2),
+                           is_p ? Lp + Ld / 2 : Ld / 2});
+    }
+  }
+  // The two fingers turn together (one j0 motor, like the SDH).
+  a << "<position name=\"a_j0\" joint=\"j0_rotation\" kp=\"20\"/>\n";
+  e << "<joint joint1=\"j0_f3\" joint2=\"j0_rotation\" polycoef=\"0 1 0 0 0\"/>\n";
+  L.preset.push_back({"a_j0", j0});
+  L.body_xml = b.str();
+  L.actuator_xml = a.str();
+  L.sensor_xml = s.str();
+  L.equality_xml = e.str();
+  // Hand-spec order of sdh.json: with proximal sensors f1_proximal, f1_distal,
+  // thumb_proximal, ...; the joints j0, then proximal/distal per f1, thumb, f3.
+  L.joints.push_back({0, {{"j0_rotation", 1.0}}});
+  for (const char* f : {"f1", "thumb", "f3"}) {
+    L.joints.push_back({0, {{std::string("jp_") + f, 1.0}}});
+    L.joints.push_back({0, {{std::string("jd_") + f, 1.0}}});
+  }
+  L.reach = Lp + Ld - palm;
+  return L;
 }
+
+}  // namespace graspml::sim

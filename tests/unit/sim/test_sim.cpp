@@ -1,0 +1,182 @@
+// Physical sanity and determinism of the simulated parallel-jaw hand
+// (issue 3 "Done when"), plus parameter validation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+
+#include "graspml/sim/sim_driver.hpp"
+#include "graspml/util/error.hpp"
+
+using namespace graspml;
+
+namespace {
+
+struct ConfigDir {
+  ConfigDir() { setenv("GRASPML_CONFIG_DIR", GRASPML_SOURCE_DIR "/configs", 1); }
+} config_dir_once;
+
+sim::SimOptions box_options() {
+  sim::SimOptions o;
+  o.hand = "pjg";
+  o.object = "box";
+  o.strategy = "side";
+  o.n = 4;
+  o.seed = 3;
+  return o;
+}
+
+/// A side grasp with no pose noise: approach along +x, closing along y, the
+/// pad's columns vertical; the grasp centre `back` metres behind the box's
+/// centre along the approach axis.
+sim::TrialParams centred(const sim::SimDriver& d, double force, double mass, double friction, double back = 0) {
+  sim::TrialParams p;
+  p.force = force;
+  p.mass = mass;
+  p.friction = friction;
+  p.grasp_pos = {-back, 0, d.object().grasp_height};
+  p.grasp_rot = {0, 0, 1, 1, 0, 0, 0, 1, 0};  // columns x_G = (0,1,0), y_G = (0,0,1), z_G = (1,0,0)
+  return p;
+}
+
+double pad_sum(const sim::TrialOutcome& o, std::size_t s) {
+  double t = 0;
+  for (double v : o.force_image[s]) t += v;
+  return t;
+}
+
+}  // namespace
+
+TEST(SimPjg, ForceBelowSlipThresholdIsUnstable) {
+  sim::SimDriver d(box_options());
+  // m g / (2 mu) = 0.6 * 9.81 / (2 * 0.4) = 7.4 N; grip with 2 N.
+  auto o = d.run(0, centred(d, 2.0, 0.6, 0.4));
+  ASSERT_EQ(o.result.status, hw::GraspStatus::Recorded) << o.result.error;
+  EXPECT_EQ(o.result.sequence.label, data::Label::Unstable);
+  EXPECT_FALSE(o.lifted);
+  EXPECT_LT(o.result.sequence.extra["quality"].get<double>(), 0.5);
+}
+
+TEST(SimPjg, FirmCentredGraspOnLightBoxIsStableAndPressesWithTheForce) {
+  sim::SimDriver d(box_options());
+  const double F = 10.0;
+  auto o = d.run(1, centred(d, F, 0.1, 0.9));
+  ASSERT_EQ(o.result.status, hw::GraspStatus::Recorded) << o.result.error;
+  EXPECT_EQ(o.result.sequence.label, data::Label::Stable) << o.result.sequence.extra.dump();
+  EXPECT_TRUE(o.lifted);
+  EXPECT_GT(o.quality, 0.5);
+  // Each pad pressed flat against a box face: the taxel forces add up to the
+  // grip force (the coupled fingers each push with F).
+  for (std::size_t s = 0; s < 2; ++s) EXPECT_NEAR(pad_sum(o, s), F, 0.1 * F) << "pad " << s;
+  // The recorded stream: starts before contact (all zero), ends closed.
+  const auto& seq = o.result.sequence;
+  const auto& hand = d.hand();
+  ASSERT_GT(seq.length(), 5u);
+  EXPECT_EQ(seq.frame(hand, 0, 0).sum(), 0.f);
+  EXPECT_GT(seq.frame(hand, 0, seq.length() - 1).sum(), 0.f);
+  EXPECT_NEAR(seq.joint_vector(1, seq.length() - 1)[0], 0.05, 0.004);  // the box is 5 cm wide
+  // 100 Hz; the last sample is taken when closing ends, at most one period later.
+  for (std::size_t t = 1; t + 1 < seq.length(); ++t) EXPECT_NEAR(seq.time[t] - seq.time[t - 1], 0.01, 1e-9);
+  EXPECT_GT(seq.time.back() - seq.time[seq.length() - 2], 0.0);
+  EXPECT_LE(seq.time.back() - seq.time[seq.length() - 2], 0.01 + 1e-9);
+}
+
+TEST(SimPjg, TaxelsOffTheObjectReadZero) {
+  sim::SimDriver d(box_options());
+  // Grasp centre 30 mm behind the box centre: the fingertip half of each pad
+  // lies on the box (x > -25 mm), the rows nearer the palm overhang it.
+  auto o = d.run(2, centred(d, 8.0, 0.2, 0.8, 0.03));
+  ASSERT_EQ(o.result.status, hw::GraspStatus::Recorded) << o.result.error;
+  const auto& seq = o.result.sequence;
+  const auto& hand = d.hand();
+  const double pitch = 0.0034;
+  for (std::size_t s = 0; s < 2; ++s) {
+    auto last = seq.frame(hand, s, seq.length() - 1);
+    double on = 0;
+    for (int r = 0; r < 14; ++r) {
+      const double x = -0.03 + (6.5 - r) * pitch;  // taxel centre along the approach axis (world x)
+      for (int c = 0; c < 6; ++c) {
+        if (x < -0.025 - pitch) {
+          EXPECT_EQ(last(r, c), 0.f) << "sensor " << s << " row " << r << " col " << c;
+          EXPECT_EQ(o.force_image[s][r * 6 + c], 0.0);
+        }
+        if (x > -0.025 + pitch) on += last(r, c);
+      }
+    }
+    EXPECT_GT(on, 0.0) << "sensor " << s;
+  }
+}
+
+TEST(SimPjg, SameIndexSameGraspInAClone) {
+  auto opt = box_options();
+  opt.sets = {"protocol.rotate_axes=[]"};
+  sim::SimDriver d(opt);
+  auto c = d.clone();
+  auto a = d.record_grasp(3);
+  d.record_grasp(1);  // a grasp in between must not leak state into the next one
+  auto b = d.record_grasp(3);
+  auto e = c->record_grasp(3);
+  ASSERT_EQ(a.status, hw::GraspStatus::Recorded) << a.error;
+  EXPECT_TRUE(a.sequence == b.sequence);
+  EXPECT_TRUE(a.sequence == e.sequence);
+  EXPECT_NE(a.sequence.tactile[0], d.record_grasp(2).sequence.tactile[0]);
+}
+
+TEST(SimPjg, ContactBufferOverflowFailsTheGrasp) {
+  auto opt = box_options();
+  opt.sets = {"sim.nconmax=4", "protocol.rotate_axes=[]"};
+  sim::SimDriver d(opt);
+  auto o = d.run(0, centred(d, 8.0, 0.2, 0.8));
+  EXPECT_EQ(o.result.status, hw::GraspStatus::Failed);
+  EXPECT_NE(o.result.error.find("overflow"), std::string::npos) << o.result.error;
+  EXPECT_NE(o.result.error.find("grasp 0"), std::string::npos) << o.result.error;
+}
+
+TEST(SimPjg, ImpossibleParametersAreUsageErrors) {
+  auto bad = [](auto edit) {
+    auto o = box_options();
+    edit(o);
+    EXPECT_THROW(sim::SimDriver{o}, UsageError);
+  };
+  bad([](sim::SimOptions& o) { o.mass = -0.2; });
+  bad([](sim::SimOptions& o) { o.friction = 0; });
+  bad([](sim::SimOptions& o) { o.scale = 0; });
+  bad([](sim::SimOptions& o) { o.object = "cylnder"; });
+  bad([](sim::SimOptions& o) { o.strategy = "sid"; });
+  bad([](sim::SimOptions& o) { o.hand = "pj"; });
+  bad([](sim::SimOptions& o) { o.n = 0; });
+  bad([](sim::SimOptions& o) {
+    o.strategy = "grid";
+    o.grid = {11, 0, 25};
+  });
+  bad([](sim::SimOptions& o) { o.sets = {"randomize.mass=[-1, 2]"}; });
+  bad([](sim::SimOptions& o) { o.sets = {"sim.nconmaxx=3"}; });
+  try {
+    auto o = box_options();
+    o.object = "cylnder";
+    sim::SimDriver d(o);
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("did you mean 'cylinder'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(SimPjg, GridCoversThePoseGrid) {
+  auto o = box_options();
+  o.strategy = "grid";
+  o.grid = {3, 2, 5};
+  sim::SimDriver d(o);
+  ASSERT_EQ(d.grasp_count(), 30u);
+  auto first = d.sample(0), last = d.sample(29), mid = d.sample(7);  // ix 0, iz 1, it 2
+  EXPECT_DOUBLE_EQ(first.info["grid"]["x"].get<double>(), -0.05);
+  EXPECT_DOUBLE_EQ(first.info["grid"]["theta_deg"].get<double>(), -180);
+  EXPECT_DOUBLE_EQ(last.info["grid"]["x"].get<double>(), 0.05);
+  EXPECT_DOUBLE_EQ(last.info["grid"]["z"].get<double>(), 0.05);
+  EXPECT_DOUBLE_EQ(last.info["grid"]["theta_deg"].get<double>(), 180);
+  EXPECT_DOUBLE_EQ(mid.info["grid"]["z"].get<double>(), 0.05);
+  EXPECT_DOUBLE_EQ(mid.info["grid"]["theta_deg"].get<double>(), 0);
+  EXPECT_DOUBLE_EQ(mid.grasp_pos[0], -0.05);
+  EXPECT_DOUBLE_EQ(mid.grasp_pos[1], 0.05);
+  // Grid grasps use fixed physical parameters, so the GP sees only the pose.
+  EXPECT_EQ(first.force, last.force);
+  EXPECT_EQ(first.mass, last.mass);
+}
