@@ -19,6 +19,10 @@ const std::vector<Verb>& verbs() {
 #if GRASPML_HAS_SIM
       {"record", "record grasps from a simulated hand (MuJoCo) or a JSON-Lines bridge into grasps.h5", register_record},
 #endif
+#if GRASPML_HAS_FEATURES
+      {"extract", "extract feature vectors (thesis 4.4) from grasps.h5 into features.h5", register_extract},
+      {"show", "render the tactile images of one grasp sample as a PNG", register_show},
+#endif
   };
   return table;
 }

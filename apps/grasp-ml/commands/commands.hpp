@@ -22,5 +22,7 @@ const std::vector<Verb>& verbs();
 void register_ingest(CLI::App& parent);
 void register_info(CLI::App& parent);
 void register_record(CLI::App& parent);
+void register_extract(CLI::App& parent);
+void register_show(CLI::App& parent);
 
 }  // namespace graspml::app

@@ -66,7 +66,9 @@ cv::Mat render_tactile(const data::HandSpec& hand, const data::GraspSequence& se
   }
   const int cell_w = std::max(max_c * px, 90) + pad, cell_h = max_r * px + label_h + pad;
   const int bar_w = 70, title_h = 30;
-  const int W = grid_cols * cell_w + pad + bar_w, H = title_h + grid_rows * cell_h + pad;
+  const int bar_min = 80;
+  const int W = grid_cols * cell_w + pad + bar_w,
+            H = std::max(title_h + grid_rows * cell_h + pad, title_h + label_h + bar_min + pad + 10);
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
 
   for (std::size_t s = 0; s < hand.sensors.size(); ++s) {
@@ -92,7 +94,7 @@ cv::Mat render_tactile(const data::HandSpec& hand, const data::GraspSequence& se
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
   // Colour bar (0 .. scale of the first sensor; all sensors share it unless full scales differ).
-  const int bx = W - bar_w + 8, by = title_h + label_h, bh = std::max(80, H - by - pad - 10);
+  const int bx = W - bar_w + 8, by = title_h + label_h, bh = std::max(bar_min, H - by - pad - 10);
   cv::Mat ramp(bh, 1, CV_8U);
   for (int y = 0; y < bh; ++y) ramp.at<unsigned char>(y, 0) = static_cast<unsigned char>(255 - (255 * y) / std::max(bh - 1, 1));
   cv::Mat rampc = colorize(ramp, cmap), rampw;
