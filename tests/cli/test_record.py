@@ -1,6 +1,7 @@
 """grasp-ml record: simulated hands end to end through the real binary:
 determinism for any thread count, crash safety under SIGKILL, summaries,
 and every bad-input case of issue 3 (exit code, message, no file)."""
+import json
 import os
 import signal
 import subprocess
@@ -125,6 +126,125 @@ class RecordTest(CliTest):
         self.assertFails(["record", "--n", "1", "--seed", "2", "-o", out, *FAST], 2, r"exists; pass --append")
         p = run("record", "--n", "1", "--seed", "2", "-o", out, "--append", "--json", *FAST, check=0)
         self.assertIn('"file_sequences": 2', p.stdout)
+
+
+def bridge_lines(n_grasps=2, labels=("stable", "unstable"), bad=None):
+    """JSON-Lines for the sim_pjg hand spec (2 sensors 14x6, 1 joint)."""
+    lines = []
+    for g in range(n_grasps):
+        lines.append(json.dumps({"type": "begin", "id": f"real-{g}", "object": "cup", "object_class": "cylinder",
+                                 "strategy": "side", "pose": [0, 0, 0.05, 1, 0, 0, 0]}))
+        for t in range(3):
+            left = [float(g * 10 + t)] * 84
+            right = [[float(t)] * 6 for _ in range(14)]  # nested rows are accepted too
+            lines.append(json.dumps({"type": "sample", "t": 0.01 * t, "tactile": {"left": left, "right": right},
+                                     "joints": [0.1 - 0.01 * t]}))
+        lab = labels[g] if g < len(labels) else None
+        lines.append(json.dumps({"type": "end", "label": lab}))
+    if bad is not None:
+        lines.insert(bad[0], bad[1])
+    return "\n".join(lines) + "\n"
+
+
+class BridgeTest(CliTest):
+    def read(self, path):
+        with h5py.File(path, "r") as f:
+            n = int(f.attrs["sequence_count"])
+            ids = [s.decode() if isinstance(s, bytes) else s for s in f["sequences/id"][:n]]
+            return n, ids, f["sequences/label"][:n].tolist(), f["samples/tactile/left"][()], f["samples/tactile/right"][()]
+
+    def test_stdin_records_grasps(self):
+        out = self.path("b.h5")
+        p = run("record", "--hand", "jsonl:-", "--bridge-hand", "sim_pjg", "-o", out, input=bridge_lines(), check=0)
+        n, ids, labels, left, right = self.read(out)
+        self.assertEqual((n, ids, labels), (2, ["real-0", "real-1"], [1, 0]))
+        self.assertEqual(left.shape, (6, 14, 6))
+        self.assertEqual(float(left[4, 3, 2]), 11.0)
+        self.assertEqual(float(right[2, 13, 5]), 2.0)
+        self.assertRegex(p.stderr, r"recorded 2 grasps \(1 stable, 1 unstable")
+
+    def test_bad_line_reported_with_line_number_and_skipped(self):
+        out = self.path("b.h5")
+        bad = json.dumps({"type": "sample", "t": 0.5, "tactile": {"left": [0] * 83, "right": [0] * 84}, "joints": [0]})
+        p = run("record", "--hand", "jsonl:-", "--bridge-hand", "sim_pjg", "-o", out,
+                input=bridge_lines(bad=(3, bad)), check=0)
+        self.assertRegex(p.stderr, r"stdin:4: sensor 'left' has 83 values, expected 14x6 = 84; line skipped")
+        n, _, _, left, _ = self.read(out)
+        self.assertEqual(n, 2)
+        self.assertEqual(left.shape[0], 6)
+
+    def test_bad_line_can_stop_the_recording_keeping_earlier_grasps(self):
+        out = self.path("b.h5")
+        lines = bridge_lines(n_grasps=2).splitlines()
+        lines.insert(6, "{not json")
+        self.assertFails(["record", "--hand", "jsonl:-", "--bridge-hand", "sim_pjg", "-o", out, "--stop-on-bad-line"],
+                         1, r"stdin:7: invalid JSON", input="\n".join(lines) + "\n")
+        n, ids, _, _, _ = self.read(out)
+        self.assertEqual((n, ids), (1, ["real-0"]))
+
+    def test_wrong_taxel_count_before_any_grasp_leaves_no_file(self):
+        out = self.path("b.h5")
+        bad = json.dumps({"type": "sample", "t": 0, "tactile": {"left": [0] * 10, "right": [0] * 84}, "joints": [0]})
+        lines = bridge_lines(n_grasps=1).splitlines()
+        lines[1] = bad
+        self.assertFails(["record", "--hand", "jsonl:-", "--bridge-hand", "sim_pjg", "-o", out, "--stop-on-bad-line"],
+                         1, r"stdin:2: sensor 'left' has 10 values, expected 14x6 = 84",
+                         input="\n".join(lines) + "\n")
+        self.assertNoLeftovers("b.h5")
+
+    def test_loopback_tcp(self):
+        import socket
+        out = self.path("t.h5")
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        env = dict(os.environ, GRASPML_CONFIG_DIR=CONFIGS)
+        proc = subprocess.Popen([BIN, "record", "--hand", f"jsonl:tcp://127.0.0.1:{port}", "--bridge-hand", "sim_pjg",
+                                 "-o", out], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        data = bridge_lines(n_grasps=3, labels=("stable", "stable", "unstable"), bad=(2, '{"type": "sample"}'))
+        deadline = time.time() + 30
+        while True:
+            try:
+                c = socket.create_connection(("127.0.0.1", port), timeout=5)
+                break
+            except OSError:
+                if time.time() > deadline:
+                    proc.kill()
+                    raise
+                time.sleep(0.1)
+        with c:
+            c.sendall(data.encode())
+        _, err = proc.communicate(timeout=60)
+        self.assertEqual(proc.returncode, 0, err)
+        self.assertRegex(err, r"tcp://127.0.0.1:%d:3: 'sample' needs a numeric time" % port)
+        n, ids, labels, _, _ = self.read(out)
+        self.assertEqual((n, labels), (3, [1, 1, 0]))
+
+    def test_operator_labels_on_a_terminal(self):
+        import pty
+        out = self.path("o.h5")
+        src = self.write("in.jsonl", bridge_lines(n_grasps=3, labels=(None, None, None)))
+        pid, fd = pty.fork()
+        if pid == 0:
+            os.environ["GRASPML_CONFIG_DIR"] = CONFIGS
+            os.execv("/bin/sh", ["sh", "-c", f'exec "{BIN}" record --hand jsonl:- --bridge-hand sim_pjg -o "{out}" < "{src}"'])
+        answers = iter(["u", "maybe", "s", "d"])  # "maybe" is not an answer: asked again
+        transcript = b""
+        while True:
+            try:
+                chunk = os.read(fd, 4096)
+            except OSError:
+                break
+            if not chunk:
+                break
+            transcript += chunk
+            if chunk.rstrip().endswith(b"[d]iscard?"):
+                os.write(fd, (next(answers) + "\n").encode())
+        _, status = os.waitpid(pid, 0)
+        self.assertEqual(os.waitstatus_to_exitcode(status), 0, transcript.decode(errors="replace"))
+        self.assertIn(b"grasp 'real-0' (3 samples, cup) ended without a label", transcript)
+        n, ids, labels, _, _ = self.read(out)
+        self.assertEqual((n, ids, labels), (2, ["real-0", "real-1"], [0, 1]))
 
 
 if __name__ == "__main__":

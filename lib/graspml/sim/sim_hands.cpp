@@ -113,6 +113,8 @@ HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
   const double kp_p = h.at("proximal_kp"), kp_d = h.at("distal_kp"), damp = h.at("joint_damping");
   const double half_w = cols * p / 2, t = 0.006;
   const json& pre = h.at("preshape_j0_deg");
+  // The thumb opposes two fingers: with equal torque limits it would be pushed back.
+  const double thumb_factor = h.value("thumb_force_factor", 2.0);
   const double j0 = pre.value(strategy, 0.0) * 3.14159265358979323846 / 180.0;
   std::ostringstream b, a, s, e;
   b.precision(9);
@@ -164,7 +166,7 @@ HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
       L.closing.push_back({"a_" + j, j, is_p ? h.value("proximal_open", -0.3) : h.value("distal_open", 0.0),
                            is_p ? h.value("proximal_closed", 1.4) : h.value("distal_closed", 1.4),
                            is_p ? h.value("proximal_speed", 1.2) : h.value("distal_speed", 1.2),
-                           is_p ? Lp + Ld / 2 : Ld / 2});
+                           (is_p ? Lp + Ld / 2 : Ld / 2) * (f.turn == 0 ? thumb_factor : 1.0)});
     }
   }
   // The two fingers turn together (one j0 motor, like the SDH).
