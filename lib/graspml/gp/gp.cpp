@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "graspml/util/error.hpp"
+#include "graspml/gp/predict_kernels.hpp"
 #include "graspml/util/parallel.hpp"
 
 namespace graspml::gp {
@@ -112,7 +113,8 @@ GaussianProcess::GaussianProcess(std::unique_ptr<Covariance> cov, Inference infe
 
 GaussianProcess::GaussianProcess(const GaussianProcess& o)
     : cov_(o.cov_->clone()), inference_(o.inference_), log_sn_(o.log_sn_), mean_(o.mean_), support_(o.support_),
-      alpha_(o.alpha_), pv_(o.pv_), y_(o.y_), jitter_(o.jitter_) {}
+      alpha_(o.alpha_), pv_(o.pv_), y_(o.y_), jitter_(o.jitter_), nn_fast_(o.nn_fast_), nn_bt_(o.nn_bt_),
+      pv_chol_(o.pv_chol_) {}
 
 GaussianProcess& GaussianProcess::operator=(const GaussianProcess& o) {
   if (this != &o) *this = GaussianProcess(o);
@@ -136,6 +138,47 @@ void GaussianProcess::set_hyperparameters(const VectorXd& t) {
   cov_->set_params(t.head(c));
   log_sn_ = t(c);
   mean_ = t(c + 1);
+  clear_posterior();
+}
+
+void GaussianProcess::clear_posterior() {
+  support_.resize(0, 0);
+  alpha_.resize(0);
+  pv_.resize(0, 0);
+  y_.resize(0);
+  nn_fast_ = false;
+  nn_bt_.resize(0, 0);
+  pv_chol_.resize(0, 0);
+}
+
+void GaussianProcess::prepare() {
+  nn_fast_ = false;
+  const auto* nn = dynamic_cast<const NeuralNetworkCovariance*>(cov_.get());
+  if (!nn) return;
+  // Pv = R Rᵀ. Pv is positive semidefinite in exact arithmetic (exact: K⁻¹;
+  // FITC: K_uu⁻¹ - A⁻¹ with A ⪰ K_uu); rounding may need a little jitter,
+  // which only adds ≤ 1e-10·mean(diag Pv)·‖k‖² to the reduction of variance.
+  const Eigen::Index m = support_.rows();
+  MatrixXd P = pv_;
+  const double scale = std::max(P.diagonal().cwiseAbs().mean(), 1e-300);
+  Eigen::LLT<MatrixXd> llt;
+  for (double eps : {0.0, 1e-14, 1e-12, 1e-10}) {
+    if (eps > 0) P.diagonal().array() += eps * scale;
+    llt.compute(P);
+    if (llt.info() == Eigen::Success) break;
+  }
+  if (llt.info() != Eigen::Success) return;  // generic path
+  const Eigen::Index stride = (m + 7) / 8 * 8;
+  pv_chol_ = RowMatrix::Zero(m, stride);
+  pv_chol_.leftCols(m) = llt.matrixL().toDenseMatrix();
+  const VectorXd sp = nn->precision().array().sqrt();
+  MatrixXd S(m, support_.cols() + 1);
+  S.col(0).setConstant(sp(0));
+  for (Eigen::Index j = 0; j < support_.cols(); ++j) S.col(j + 1) = support_.col(j) * sp(j + 1);
+  const VectorXd sb = (1.0 + S.rowwise().squaredNorm().array()).rsqrt();
+  S = sb.asDiagonal() * S;
+  nn_bt_ = S.transpose();
+  nn_fast_ = true;
 }
 
 std::vector<std::string> GaussianProcess::hyperparameter_names() const {
@@ -229,6 +272,7 @@ void GaussianProcess::condition(const MatrixXd& X, const VectorXd& y, const Matr
     pv_ = llt.solve(MatrixXd::Identity(X.rows(), X.rows()));
     support_ = X;
     y_ = y;
+    prepare();
     return;
   }
   const FitcState s = fitc_state(*cov_, sn2, mean_, X, y, U, what);
@@ -242,6 +286,7 @@ void GaussianProcess::condition(const MatrixXd& X, const VectorXd& y, const Matr
   pv_ = 0.5 * (pv_ + pv_.transpose()).eval();
   support_ = U;
   y_.resize(0);
+  prepare();
 }
 
 void GaussianProcess::predict(const MatrixXd& Xs, VectorXd* mean, VectorXd* var, bool include_noise,
@@ -260,6 +305,39 @@ void GaussianProcess::predict(const MatrixXd& Xs, VectorXd* mean, VectorXd* var,
   const Eigen::Index block = std::clamp<Eigen::Index>(262144 / std::max<Eigen::Index>(s, 1), 64, 4096);
   const Eigen::Index nblocks = (n + block - 1) / block;
   const double noise = include_noise ? noise_variance() : 0.0;
+  if (nn_fast_) {
+    const auto& nn = static_cast<const NeuralNetworkCovariance&>(*cov_);
+    const VectorXd sp = nn.precision().array().sqrt();
+    const double sf2 = nn.signal_variance();
+    const Eigen::Index fb = 256;
+    const Eigen::Index nb = (n + fb - 1) / fb;
+    const std::size_t m = static_cast<std::size_t>(s), d1 = static_cast<std::size_t>(Xs.cols() + 1);
+    util::parallel_for(
+        static_cast<std::size_t>(nb),
+        [&](std::size_t b) {
+          const Eigen::Index r0 = static_cast<Eigen::Index>(b) * fb;
+          const Eigen::Index rn = std::min(fb, n - r0);
+          RowMatrix A(rn, Xs.cols() + 1);
+          A.col(0).setConstant(sp(0));
+          for (Eigen::Index j = 0; j < Xs.cols(); ++j) A.col(j + 1) = Xs.col(j).segment(r0, rn) * sp(j + 1);
+          const Eigen::ArrayXd a2 = A.rowwise().squaredNorm().array();
+          A = (1.0 + a2).rsqrt().matrix().asDiagonal() * A;
+          VectorXd mu(rn), quad(var ? rn : 0);
+          std::vector<double> scratch(8 * m);
+          kernels::nn_predict_block(static_cast<std::size_t>(rn), m, d1, A.data(), nn_bt_.data(), sf2, alpha_.data(),
+                                    var ? pv_chol_.data() : nullptr,
+                                    static_cast<std::size_t>(pv_chol_.cols()), mu.data(), var ? quad.data() : nullptr,
+                                    scratch.data());
+          if (mean) mean->segment(r0, rn) = mu.array() + mean_;
+          if (var) {
+            // k(x, x) = sf² asin(a / (1 + a)), a = x̃ᵀ P x̃
+            const VectorXd kss = ((a2 / (1.0 + a2)).asin() * sf2).matrix();
+            var->segment(r0, rn) = (kss - quad).cwiseMax(0.0).array() + noise;
+          }
+        },
+        threads);
+    return;
+  }
   util::parallel_for(
       static_cast<std::size_t>(nblocks),
       [&](std::size_t b) {
@@ -339,6 +417,7 @@ GaussianProcess GaussianProcess::from_json(const nlohmann::json& j, int input_di
       if (gp.pv_.rows() != S.rows()) throw DataError(where, "'variance_matrix' is not square over the support");
       gp.support_ = S;
       gp.alpha_ = alpha;
+      gp.prepare();
     } else {
       if (gp.inference_ != Inference::Exact) throw DataError(where, "FITC GP without 'variance_matrix'");
       const VectorXd y = json_vector(j.at("targets"));

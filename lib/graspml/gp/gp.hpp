@@ -39,6 +39,7 @@ class GaussianProcess {
   const Covariance& covariance() const { return *cov_; }
   int hyperparameter_count() const { return cov_->param_count() + 2; }
   Eigen::VectorXd hyperparameters() const;
+  /// Sets θ; a conditioned GP forgets its posterior (condition again).
   void set_hyperparameters(const Eigen::VectorXd& theta);
   std::vector<std::string> hyperparameter_names() const;
   double noise_variance() const { return std::exp(2.0 * log_sn_); }
@@ -84,6 +85,13 @@ class GaussianProcess {
   Eigen::MatrixXd pv_;
   Eigen::VectorXd y_;  // exact only: training targets (kept for to_json without Pv)
   double jitter_ = 0.0;
+  // Fast NN prediction path (predict_kernels.hpp), set up by prepare():
+  // support augmented, scaled and transposed; lower Cholesky factor of Pv.
+  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  bool nn_fast_ = false;
+  RowMatrix nn_bt_, pv_chol_;
+  void prepare();
+  void clear_posterior();
 };
 
 }  // namespace graspml::gp

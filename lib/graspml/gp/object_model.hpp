@@ -21,6 +21,7 @@
 /// vectors, output name, scale and range; plus input names and ranges and
 /// provenance. docs/gp.md documents every key.
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -57,6 +58,13 @@ struct ObjectModelOptions {
   int max_evaluations = 200;           ///< per restart
   double stability_threshold = 0.1;    ///< quality above this is stable (thesis 5.3.2)
   bool allow_duplicates = false;       ///< identical pose rows are an error unless set
+  /// Exact inference costs O(n³) per optimiser step; with n above this, its
+  /// hyperparameters are learned on a seeded random subset of this size and
+  /// the GP is then conditioned on all n points (0 = always all).
+  int exact_hyper_subset = 1000;
+  /// An optimiser that stops at max_evaluations is an error if set, else a
+  /// warning in fit_report() (the CLI prints it).
+  bool require_convergence = false;
   std::uint64_t seed = 1;
   int threads = 0;                     ///< 0 = all cores
 };
@@ -106,6 +114,10 @@ class ObjectModel {
   bool theta_in_degrees() const;
   /// Noise variance of measurement channel c (original units squared).
   double noise_variance(std::size_t c) const;
+
+  /// Per output: log marginal likelihood, evaluations, converged, stop reason,
+  /// seconds; plus "warnings" (array of strings). Empty for loaded old files.
+  const nlohmann::json& fit_report() const;
 
   /// The underlying GPs (measurement channels, then stability), for tests/benchmarks.
   const GaussianProcess& measurement_gp(std::size_t c) const;

@@ -216,6 +216,15 @@ TEST(GpPredict, ThreadsAndBlocksGiveTheSameResult) {
   gp.predict(Xs, &m2, &v2, false, 2);
   EXPECT_EQ((m1 - m2).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ((v1 - v2).cwiseAbs().maxCoeff(), 0.0);
+  // the vectorised NN kernels equal the plain formula
+  MatrixXd Ks;
+  gp.covariance().cross(Xs, gp.support(), Ks);
+  VectorXd kss;
+  gp.covariance().diag(Xs, kss);
+  const VectorXd mref = (Ks * gp.alpha()).array() + gp.mean_value();
+  const VectorXd vref = kss - (Ks * gp.variance_matrix()).cwiseProduct(Ks).rowwise().sum();
+  EXPECT_LT((m1 - mref).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LT((v1 - vref.cwiseMax(0.0)).cwiseAbs().maxCoeff(), 1e-8);
   // one row at a time equals the batch
   for (int i : {0, 777, 19999}) {
     VectorXd m, v;
