@@ -19,9 +19,17 @@ if(GRASPML_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(GRASPML_FUZZ)
-  # Instrument the library for coverage so libFuzzer can guide mutations.
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # Instrument everything for coverage so libFuzzer can guide mutations; the
+  # unit and CLI tests of the same build run under the sanitizers too (one
+  # build serves both passes of scripts/test.sh).
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "GRASPML_FUZZ needs clang (CC=clang CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  if(NOT GRASPML_SANITIZE)
+    add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    add_link_options(-fsanitize=address,undefined)
+  endif()
 endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)

@@ -2,7 +2,7 @@
 # Build the libFuzzer targets (clang, -DGRASPML_FUZZ=ON) and run each for a
 # bounded time on its seed corpus (tests/fuzz/corpus/<target>/). Fails on any
 # crash, leak, timeout or undefined behaviour; the reproducing input is left in
-# build-fuzz/findings/<target>/ and its path printed.
+# build-asan/findings/<target>/ and its path printed.
 #   scripts/fuzz.sh [seconds-per-target=30] [target ...]
 # Longer runs: scripts/fuzz.sh 3600 fuzz_data_grasps_h5
 set -euo pipefail
@@ -10,10 +10,10 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$here/setup.sh"
 root="$(graspml_root)"
 secs="${1:-30}"; shift || true
-dir="$root/build-fuzz"
+dir="${GRASPML_FUZZ_BUILD:-$root/build-asan}"
 if [ ! -f "$dir/build.ninja" ]; then
   CC=clang CXX=clang++ cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DGRASPML_FUZZ=ON -DGRASPML_BUILD_TESTS=ON -DGRASPML_BUILD_BENCH=OFF >&2
+    -DGRASPML_SANITIZE=ON -DGRASPML_FUZZ=ON -DGRASPML_BUILD_BENCH=OFF >&2
 fi
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then

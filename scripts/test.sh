@@ -24,8 +24,10 @@ ctest --test-dir "$root/build" --output-on-failure -j "$jobs" --timeout 900
 
 if [ "$fast" = 1 ]; then exit 0; fi
 
-echo "== AddressSanitizer + UndefinedBehaviorSanitizer build" >&2
-graspml_build "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGRASPML_SANITIZE=ON -DGRASPML_BUILD_BENCH=OFF
+echo "== AddressSanitizer + UndefinedBehaviorSanitizer build (clang, also builds the fuzz targets)" >&2
+# One instrumented build serves the sanitizer test pass and the fuzz pass.
+CC=clang CXX=clang++ graspml_build "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DGRASPML_SANITIZE=ON -DGRASPML_FUZZ=ON -DGRASPML_BUILD_BENCH=OFF
 echo "== Tests under sanitizers (unit + CLI)" >&2
 # detect_leaks stays on; libhdf5/libopencv keep a few process-lifetime
 # allocations, which tests/sanitizer/lsan.supp lists by library.
@@ -35,4 +37,4 @@ UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
   ctest --test-dir "$root/build-asan" --output-on-failure -j "$jobs" --timeout 1800 -LE "no-sanitizer"
 
 echo "== Fuzz targets (libFuzzer, ${GRASPML_FUZZ_SECONDS:-30} s each)" >&2
-"$here/fuzz.sh" "${GRASPML_FUZZ_SECONDS:-30}"
+GRASPML_FUZZ_BUILD="$root/build-asan" "$here/fuzz.sh" "${GRASPML_FUZZ_SECONDS:-30}"

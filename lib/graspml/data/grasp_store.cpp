@@ -1,5 +1,6 @@
 #include "graspml/data/grasp_store.hpp"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -318,6 +319,10 @@ struct H5GraspFile {
   Handle off, len, lab, pose, extra;
   std::vector<Handle> strings;
   std::uint64_t n_seq = 0, n_samples = 0;
+  /// Set when a write failed part-way (disk full, I/O error): the in-memory
+  /// HDF5 state then holds a half-written block that must never be flushed
+  /// over the committed file, so the file is abandoned instead of closed.
+  bool broken = false;
 
   static hsize_t chunk_rows_for(std::size_t row_bytes, const WriteOptions& opt) {
     std::size_t rows = opt.chunk_bytes / std::max<std::size_t>(row_bytes, 1);
@@ -429,6 +434,54 @@ struct H5GraspFile {
   /// sequence whose samples are not all there.
   void append_block(const std::vector<const GraspSequence*>& block) {
     if (block.empty()) return;
+    if (broken) throw IoError(display + ": an earlier write failed; the file is no longer written");
+    try {
+      append_block_unchecked(block);
+    } catch (...) {
+      broken = true;
+      throw;
+    }
+  }
+
+  /// Make the physical file at least `bytes` longer than HDF5's end of
+  /// allocation before an append. HDF5 may write its superblock with the new
+  /// end-of-file address before the data that fills the file up to it; a
+  /// process killed in between would leave a file shorter than its superblock
+  /// says, which no HDF5 reader opens. With the file already long enough
+  /// (sparse zeros), every intermediate state stays openable.
+  void reserve_space(std::uint64_t bytes) {
+    haddr_t eoa = 0;
+    void* handle = nullptr;
+    if (H5Fget_eoa(file, &eoa) < 0 || H5Fget_vfd_handle(file, H5P_DEFAULT, &handle) < 0 || !handle)
+      throw IoError(display + ": cannot query the HDF5 file size");
+    const int fd = *static_cast<int*>(handle);
+    struct stat st {};
+    if (::fstat(fd, &st) != 0) throw IoError(display + ": cannot stat file");
+    const auto want = static_cast<off_t>(eoa + bytes);
+    if (st.st_size < want && ::ftruncate(fd, want) != 0)
+      throw IoError(display + ": cannot reserve file space for the append (disk full or file size limit?)");
+  }
+
+  /// Upper bound of the bytes one append of `block` can allocate: its data
+  /// uncompressed, one rewritten chunk per array, and metadata slack.
+  std::uint64_t append_bound(const std::vector<const GraspSequence*>& block, const WriteOptions& opt) const {
+    std::uint64_t ns = 0, meta = 0;
+    for (auto* g : block) {
+      ns += g->length();
+      meta += 128 + g->id.size() + g->object.size() + g->object_class.size() + g->strategy.size() +
+              g->session.size() + (g->extra.is_null() ? 2 : g->extra.dump().size());
+    }
+    std::uint64_t row = 8 + 4 * hand.joints.size(), chunks = 2 * std::max<std::uint64_t>(opt.chunk_bytes, 16 * 8);
+    for (const auto& s : hand.sensors) {
+      const std::uint64_t r = 4 * static_cast<std::uint64_t>(s.taxel_count());
+      row += r;
+      chunks += std::max<std::uint64_t>(opt.chunk_bytes, 16 * r);
+    }
+    chunks += 16 * 8 * kSequenceChunk * 7;
+    return (ns * row + meta) * 11 / 10 + chunks + (1u << 20);
+  }
+
+  void append_block_unchecked(const std::vector<const GraspSequence*>& block) {
     std::uint64_t ns = 0;
     for (auto* g : block) ns += g->length();
     const std::size_t J = hand.joints.size();
@@ -486,17 +539,35 @@ struct H5GraspFile {
   }
 
   void flush(bool sync) {
-    if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) throw IoError(display + ": flush failed (disk full?)");
+    if (broken) throw IoError(display + ": an earlier write failed; the file is no longer written");
+    if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) {
+      broken = true;
+      throw IoError(display + ": flush failed (disk full?)");
+    }
     if (sync) util::fsync_path(path);
+  }
+
+  /// Drop every handle without letting HDF5 write anything more.
+  void abandon() {
+    for (auto& h : tactile) h.release();
+    for (auto& h : strings) h.release();
+    for (Handle* h : {&time, &joints, &off, &len, &lab, &pose, &extra, &file}) h->release();
   }
 
   void close() {
     if (!file.valid()) return;
+    if (broken) {
+      abandon();
+      return;
+    }
     tactile.clear();
     strings.clear();
     for (Handle* h : {&time, &joints, &off, &len, &lab, &pose, &extra}) h->reset();
     herr_t st = H5Fclose(file.release());
-    if (st < 0) throw IoError(display + ": closing failed (disk full?)");
+    if (st < 0) {
+      broken = true;
+      throw IoError(display + ": closing failed (disk full?)");
+    }
   }
 };
 
@@ -602,6 +673,7 @@ void GraspFileAppender::append(const GraspSequence& seq) {
   if (!impl_->h5.file.valid()) throw Error("append after close");
   seq.validate(impl_->h5.hand, impl_->h5.display + " (sequence '" + seq.id + "')");
   if (impl_->ids.count(seq.id)) throw DataError(impl_->h5.display, "duplicate sequence id '" + seq.id + "'");
+  impl_->h5.reserve_space(impl_->h5.append_bound({&seq}, impl_->opt));
   impl_->h5.append_block({&seq});
   impl_->h5.flush(impl_->opt.fsync_each_append);
   impl_->ids.insert(seq.id);

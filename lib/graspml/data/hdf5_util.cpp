@@ -8,6 +8,10 @@ namespace graspml::data::h5 {
 
 void Handle::reset() {
   if (id_ < 0) return;
+  if (H5Iis_valid(id_) <= 0) {  // already closed elsewhere
+    id_ = H5I_INVALID_HID;
+    return;
+  }
   switch (H5Iget_type(id_)) {
     case H5I_FILE: H5Fclose(id_); break;
     case H5I_GROUP: H5Gclose(id_); break;
@@ -23,7 +27,13 @@ void Handle::reset() {
 
 void silence_errors() {
   static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+  std::call_once(once, [] {
+    // No library clean-up at exit: every file grasp-ml writes is closed
+    // explicitly, and HDF5 1.10's exit handler crashes on a file whose close
+    // failed (disk full), after the error has been reported cleanly.
+    H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  });
 }
 
 Handle check(hid_t id, const std::string& file, const std::string& path, const std::string& what) {

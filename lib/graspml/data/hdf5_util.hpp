@@ -43,8 +43,8 @@ class Handle {
   hid_t id_ = H5I_INVALID_HID;
 };
 
-/// Turn off HDF5's automatic error printing (once per process); grasp-ml
-/// reports errors itself.
+/// Turn off HDF5's automatic error printing and its exit handler (once per
+/// process, before any other HDF5 call); grasp-ml reports errors itself.
 void silence_errors();
 
 /// Throws DataError(file + ":" + path, what) if id < 0; returns a Handle otherwise.

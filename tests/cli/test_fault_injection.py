@@ -1,0 +1,144 @@
+"""Fault injection (issue 13): SIGKILL at many seeded points during durable
+appends, and a full disk during writes and appends. After every fault each
+sequence finished before it reads back intact and the file passes `info`.
+
+The appender under test is the one every recorder uses (GraspFileAppender),
+driven through `grasp-ml ingest --append`; the recorder's own kill test is in
+test_record.py. GRASPML_KILL_POINTS sets the number of kill points (default 200)."""
+import json
+import os
+import random
+import re
+import resource
+import signal
+import subprocess
+import sys
+import time
+import unittest
+
+import h5py
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+from clitest import BIN, CliTest, run  # noqa: E402
+
+KILL_POINTS = int(os.environ.get("GRASPML_KILL_POINTS", "200"))
+
+
+def sequence(i, T=12):
+    rnd = random.Random(1000 + i)
+    samples = [{"time": t * 0.01,
+                "tactile": {"left": [rnd.randint(0, 4095) for _ in range(84)],
+                            "right": [rnd.randint(0, 4095) for _ in range(84)]},
+                "joints": [50.0 - t]} for t in range(T)]
+    return {"id": f"s{i}", "label": "stable" if i % 3 else "unstable", "object": "box", "samples": samples}
+
+
+def check_intact(test, path, seqs):
+    """Every committed sequence equals what was sent; returns the committed ids."""
+    with h5py.File(path, "r") as f:
+        k = int(f.attrs["sequence_count"])
+        ids = [x.decode() for x in f["sequences/id"][:k]]
+        off, ln = f["sequences/offset"][:k], f["sequences/length"][:k]
+        left = f["samples/tactile/left"]
+        joints = f["samples/joints"]
+        for j, sid in enumerate(ids):
+            want = seqs[int(sid[1:])]["samples"]
+            test.assertEqual(ln[j], len(want), sid)
+            got = left[off[j]:off[j] + ln[j]].reshape(ln[j], -1)
+            np.testing.assert_array_equal(got, np.array([s["tactile"]["left"] for s in want], np.float32), sid)
+            np.testing.assert_array_equal(joints[off[j]:off[j] + ln[j], 0], [s["joints"][0] for s in want])
+    return ids
+
+
+class KillPoints(CliTest):
+    def test_sigkill_at_seeded_points(self):
+        rnd = random.Random(13)
+        out = self.path("rec.h5")
+        seqs = [sequence(i) for i in range(KILL_POINTS * 4 + 10)]
+        committed = []
+        lines = [json.dumps(s) + "\n" for s in seqs]
+        for point in range(KILL_POINTS):
+            p = subprocess.Popen([BIN, "ingest", "-", "--append", "-v", "--hand", "wrt102", "-o", out],
+                                 stdin=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            start = len(committed)
+            burst = lines[start:start + rnd.randint(1, 6)]
+            try:
+                p.stdin.write("".join(burst))
+                p.stdin.flush()
+            except BrokenPipeError:
+                self.fail(f"kill point {point}: appender died early: {p.communicate()[1]}")
+            # Kill points: during start-up / file creation (r = 0), or a few
+            # milliseconds after the r-th sequence was reported durable, i.e.
+            # in the middle of the next append.
+            r = rnd.randint(0, len(burst))
+            reported = []
+            if r == 0:
+                time.sleep(rnd.uniform(0.0, 0.03))
+            else:
+                while len(reported) < r:
+                    line = p.stderr.readline()
+                    if not line:
+                        break
+                    reported += re.findall(r"appended (s\d+)", line)
+                time.sleep(rnd.uniform(0.0, 0.004))
+            p.send_signal(signal.SIGKILL)
+            _, err = p.communicate()
+            reported += re.findall(r"appended (s\d+)", err)
+            ids = check_intact(self, out, seqs) if os.path.exists(out) else []
+            # Nothing reported as durable may be missing, and the file stays in order.
+            self.assertEqual(ids[:start], committed, f"kill point {point}: earlier sequences changed")
+            for r in reported:
+                self.assertIn(r, ids, f"kill point {point}: reported {r} lost")
+            committed = ids
+        self.assertEqual(run("info", out).returncode, 0)
+        self.assertGreater(len(committed), KILL_POINTS // 4)
+        # No temporary files survive from the killed creations.
+        self.assertFalse([f for f in os.listdir(self.tmp) if ".tmp" in f and not f.startswith(".rec.h5.tmp")])
+
+
+def limit_file_size(nbytes):
+    def pre():
+        # Writes past the limit fail with EFBIG instead of killing the process.
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, nbytes))
+    return pre
+
+
+class DiskFull(CliTest):
+    def jsonl(self, n, start=0):
+        p = self.path(f"in{start}.jsonl")
+        with open(p, "w") as f:
+            for i in range(start, start + n):
+                f.write(json.dumps(sequence(i, T=40)) + "\n")
+        return p
+
+    def test_new_file_on_full_disk(self):
+        src = self.jsonl(200)
+        p = subprocess.run([BIN, "ingest", src, "--hand", "wrt102", "--deflate", "0", "-o", self.path("big.h5")],
+                           capture_output=True, text=True, preexec_fn=limit_file_size(2_000_000))
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertRegex(p.stderr, r"big\.h5.*(disk full|write failed|cannot)")
+        self.assertNoLeftovers("big.h5")
+
+    def test_append_on_full_disk_keeps_earlier_sequences(self):
+        out = self.path("rec.h5")
+        run("ingest", self.jsonl(5), "--hand", "wrt102", "--append", "-o", out, check=0)
+        size = os.path.getsize(out)
+        seqs = [sequence(i, T=40) for i in range(400)]
+        p = subprocess.run([BIN, "ingest", self.jsonl(300, start=5), "--hand", "wrt102", "--deflate", "0",
+                            "--append", "-o", out], capture_output=True, text=True,
+                           preexec_fn=limit_file_size(size + 600_000))
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertRegex(p.stderr, r"rec\.h5.*(disk full|write failed|cannot)")
+        ids = check_intact(self, out, seqs)
+        self.assertEqual(ids[:5], [f"s{i}" for i in range(5)])
+        self.assertEqual(run("info", out).returncode, 0)
+        # and appending works again once there is room
+        run("ingest", self.jsonl(2, start=390), "--hand", "wrt102", "--append", "-o", out, check=0)
+        ids2 = check_intact(self, out, seqs)
+        self.assertEqual(ids2[-2:], ["s390", "s391"])
+
+
+if __name__ == "__main__":
+    unittest.main()
