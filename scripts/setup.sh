@@ -7,7 +7,7 @@ set -euo pipefail
 GRASPML_APT_PACKAGES="cmake ninja-build g++ clang libclang-rt-14-dev pkg-config
   libsvm-dev libsvm-tools libopencv-dev libeigen3-dev libhdf5-dev hdf5-tools libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libgl-dev libnlopt-dev libnlopt-cxx-dev libpugixml-dev
-  python3-h5py python3-numpy python3-sklearn python3-matplotlib python3-skimage parallel
+  python3-h5py python3-numpy python3-sklearn python3-matplotlib python3-skimage parallel ccache
   libnanoflann-dev python3-statsmodels"
 
 graspml_root() { cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd; }
@@ -30,8 +30,15 @@ graspml_install_packages() {
 graspml_build() {
   local dir="$1"; shift
   local root; root="$(graspml_root)"
+  # ccache with the source root as base dir: a second clone or build folder
+  # reuses objects compiled before (relative paths hash the same).
+  local launcher=()
+  if command -v ccache >/dev/null; then
+    export CCACHE_BASEDIR="$root" CCACHE_NOHASHDIR=1
+    launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+  fi
   if [ ! -f "$dir/build.ninja" ]; then
-    cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@" >&2
+    cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" "$@" >&2
   fi
   cmake --build "$dir" -j "$(nproc)" >&2
 }
