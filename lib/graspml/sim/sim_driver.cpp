@@ -491,7 +491,9 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
         // after the sensor's threshold, which keeps off-object taxels at 0.
         if (f > 0) v = std::clamp(gain * f * (1 + rel * noise.normal()) + absn * noise.normal(), 0.0, full);
         if (hyst > 0) v = std::max(v, static_cast<double>(frames[s][k]) * (1 - hyst));
-        frames[s][k] = static_cast<float>(std::round(v * 1000) / 1000);
+        // Integer counts for sensors with a full scale (a 12-bit ADC reads
+        // integers; it also lets the store compress the images well).
+        frames[s][k] = static_cast<float>(I.spec.sensors[s].full_scale > 0 ? std::round(v) : std::round(v * 1e4) / 1e4);
       }
     }
     for (std::size_t j = 0; j < jv.size(); ++j) {
