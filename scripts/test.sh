@@ -33,7 +33,7 @@ echo "== Tests under sanitizers (unit + CLI)" >&2
 # allocations, which tests/sanitizer/lsan.supp lists by library.
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1" \
 LSAN_OPTIONS="suppressions=$root/tests/sanitizer/lsan.supp:print_suppressions=0" \
-UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" GRASPML_KILL_POINTS=40 \
   ctest --test-dir "$root/build-asan" --output-on-failure -j "$jobs" --timeout 1800 -LE "no-sanitizer"
 
 echo "== Fuzz targets (libFuzzer, ${GRASPML_FUZZ_SECONDS:-30} s each)" >&2
