@@ -407,7 +407,9 @@ TrialParams SimDriver::sample(std::size_t index) const {
   } else {  // spherical: a random direction on the upper sphere, pointing at the centre
     auto el = get_range(st, "elevation_deg", I.where);
     const double e = rng.uniform(el[0], el[1]) * kDeg, a = rng.uniform(0, 2 * kPi);
-    const double roll = rng.uniform(-kPi / 2, kPi / 2);
+    // Roll about the approach axis: 0 keeps the closing direction horizontal.
+    const double rr = st.value("roll_range_deg", 90.0) * kDeg;
+    const double roll = rng.uniform(-rr, rr);
     Vec3 u{std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e)};
     Vec3 z{-u[0], -u[1], -u[2]}, h{-std::sin(a), std::cos(a), 0};
     R = matmul(from_columns(h, cross(z, h), z), rot_axis(2, roll));

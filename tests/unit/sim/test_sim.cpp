@@ -47,8 +47,13 @@ double pad_sum(const sim::TrialOutcome& o, std::size_t s) {
 
 }  // namespace
 
+sim::SimOptions no_rotation(sim::SimOptions o) {
+  o.sets.push_back("protocol.rotate_axes=[]");  // labels from lift and hold only: faster
+  return o;
+}
+
 TEST(SimPjg, ForceBelowSlipThresholdIsUnstable) {
-  sim::SimDriver d(box_options());
+  sim::SimDriver d(no_rotation(box_options()));
   // m g / (2 mu) = 0.6 * 9.81 / (2 * 0.4) = 7.4 N; grip with 2 N.
   auto o = d.run(0, centred(d, 2.0, 0.6, 0.4));
   ASSERT_EQ(o.result.status, hw::GraspStatus::Recorded) << o.result.error;
@@ -82,7 +87,7 @@ TEST(SimPjg, FirmCentredGraspOnLightBoxIsStableAndPressesWithTheForce) {
 }
 
 TEST(SimPjg, TaxelsOffTheObjectReadZero) {
-  sim::SimDriver d(box_options());
+  sim::SimDriver d(no_rotation(box_options()));
   // Grasp centre 30 mm behind the box centre: the fingertip half of each pad
   // lies on the box (x > -25 mm), the rows nearer the palm overhang it.
   auto o = d.run(2, centred(d, 8.0, 0.2, 0.8, 0.03));
@@ -179,4 +184,39 @@ TEST(SimPjg, GridCoversThePoseGrid) {
   // Grid grasps use fixed physical parameters, so the GP sees only the pose.
   EXPECT_EQ(first.force, last.force);
   EXPECT_EQ(first.mass, last.mass);
+}
+
+TEST(Sim3f, RecordsSevenJointsAndThreeDistalPads) {
+  sim::SimOptions o;
+  o.hand = "3f";
+  o.object = "cylinder";
+  o.strategy = "side";
+  o.seed = 2;
+  o.sets = {"protocol.rotate_axes=[]"};
+  sim::SimDriver d(o);
+  ASSERT_EQ(d.hand().name, "sim_3f");
+  ASSERT_EQ(d.hand().sensors.size(), 3u);
+  ASSERT_EQ(d.hand().joints.size(), 7u);
+  sim::TrialParams p;
+  p.force = 10;
+  p.mass = 0.1;
+  p.friction = 0.9;
+  p.grasp_pos = {0, 0, d.object().grasp_height};
+  p.grasp_rot = {0, 0, 1, 1, 0, 0, 0, 1, 0};
+  auto r = d.run(0, p);
+  ASSERT_EQ(r.result.status, hw::GraspStatus::Recorded) << r.result.error;
+  const auto& seq = r.result.sequence;
+  EXPECT_EQ(seq.tactile[0].size(), seq.length() * 78);
+  auto last = seq.joint_vector(7, seq.length() - 1);
+  EXPECT_NEAR(last[0], 0.0, 0.02);  // side preshape: j0 = 0
+  for (int j = 1; j < 7; ++j) EXPECT_GT(last[j], 0.0f) << "joint " << j << " closed";
+  EXPECT_TRUE(r.lifted);
+  // With proximal sensors the hand spec is sim_3f_full, in sdh.json's order.
+  o.sets.push_back("hand.proximal_sensors=true");
+  sim::SimDriver full(o);
+  ASSERT_EQ(full.hand().name, "sim_3f_full");
+  std::vector<std::string> names;
+  for (auto& s : full.hand().sensors) names.push_back(s.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"f1_proximal", "f1_distal", "thumb_proximal", "thumb_distal",
+                                             "f3_proximal", "f3_distal"}));
 }
