@@ -219,7 +219,8 @@ void SvmClassifier::write_libsvm_model(const std::string& path) const {
 }
 
 std::vector<GridCell> svm_grid_search(const nlohmann::json& svm_params, const Matrix& X, const std::vector<int>& y,
-                                      const FitOptions& opt, GridCell* best, int threads) {
+                                      const FitOptions& opt, GridCell* best, int threads,
+                                      const ClassifierFactory& make_model) {
   using namespace detail;
   const auto& g = param(svm_params, "svm", "grid");
   auto range = [&](const char* key) {
@@ -246,7 +247,9 @@ std::vector<GridCell> svm_grid_search(const nlohmann::json& svm_params, const Ma
         p["C"] = std::exp2(cells[i].log2c);
         p["gamma"] = std::exp2(cells[i].log2g);
         p["probability"] = false;  // as grid.py: svm-train -v without -b
-        auto make = [&] { return std::unique_ptr<Classifier>(new SvmClassifier(p)); };
+        auto make = [&] {
+          return make_model ? make_model(p) : std::unique_ptr<Classifier>(new SvmClassifier(p));
+        };
         cells[i].accuracy = cross_validation_accuracy(make, X, y, fold_of, opt, 1);
       },
       threads);

@@ -4,6 +4,7 @@
 /// (Platt 1999; libsvm's 5-fold internal estimate of A, B). Table 4.2:
 /// C = 0.4, γ = 0.03 (configs/classifiers.json "svm"). libsvm stays behind this
 /// adapter; its print hook is silenced.
+#include <functional>
 #include <memory>
 
 #include "graspml/learn/classifier.hpp"
@@ -54,8 +55,12 @@ struct GridCell {
 /// The log2 grid of `svm.grid` ({"log2c": [begin, end, step], "log2g": [...],
 /// "folds": k}) evaluated with stratified k-fold CV on (X, y); returns all
 /// cells in grid.py's order; `best` receives the cell with the highest accuracy
-/// (ties: the first, as grid.py). Threads parallelise over cells.
+/// (ties: the first, as grid.py). Threads parallelise over cells. `make`
+/// builds the model for one parameter set (default: a bare SvmClassifier; the
+/// trainer passes a Pipeline so normalisers are fitted inside each fold).
+using ClassifierFactory = std::function<std::unique_ptr<Classifier>(const nlohmann::json& svm_params)>;
 std::vector<GridCell> svm_grid_search(const nlohmann::json& svm_params, const Matrix& X, const std::vector<int>& y,
-                                      const FitOptions& opt, GridCell* best, int threads = 0);
+                                      const FitOptions& opt, GridCell* best, int threads = 0,
+                                      const ClassifierFactory& make = nullptr);
 
 }  // namespace graspml::learn

@@ -1,0 +1,92 @@
+// Side-by-side benchmark of the four classifiers (thesis 4.2, Table 4.2):
+// ten-fold cross-validation time and accuracy, and single-sample prediction
+// latency, on data and folds written by scripts/bench/learn_vs_sklearn.py
+// (which runs scikit-learn on the same files). Not a Google Benchmark: the
+// quantities are whole CV runs, printed as one JSON object on stdout.
+//
+//   bench_learn DATA.bin [--threads N] [--classifiers svm,adaboost,knn,gmm]
+//
+// DATA.bin: int64 n, int64 d, float32 X[n*d] (row-major), int8 y[n], int32 fold[n].
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "graspml/learn/cross_validation.hpp"
+#include "graspml/learn/gmm.hpp"
+#include "graspml/learn/model_bundle.hpp"
+
+using namespace graspml;
+using Clock = std::chrono::steady_clock;
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << "usage: bench_learn DATA.bin [--threads N] [--classifiers a,b]\n";
+    return 2;
+  }
+  int threads = 1;
+  std::vector<std::string> types = {"svm", "adaboost", "knn", "gmm"};
+  for (int i = 2; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--threads") threads = std::stoi(argv[i + 1]);
+    if (a == "--classifiers") {
+      types.clear();
+      std::string s = argv[i + 1], item;
+      for (char c : s + ",") {
+        if (c == ',') {
+          if (!item.empty()) types.push_back(item);
+          item.clear();
+        } else {
+          item += c;
+        }
+      }
+    }
+  }
+  std::ifstream f(argv[1], std::ios::binary);
+  std::int64_t n = 0, d = 0;
+  f.read(reinterpret_cast<char*>(&n), 8);
+  f.read(reinterpret_cast<char*>(&d), 8);
+  learn::Matrix X(n, d);
+  f.read(reinterpret_cast<char*>(X.data()), static_cast<std::streamsize>(sizeof(float) * n * d));
+  std::vector<std::int8_t> y8(n);
+  std::vector<std::int32_t> fold32(n);
+  f.read(reinterpret_cast<char*>(y8.data()), n);
+  f.read(reinterpret_cast<char*>(fold32.data()), 4 * n);
+  if (!f) {
+    std::cerr << "bench_learn: cannot read " << argv[1] << "\n";
+    return 1;
+  }
+  std::vector<int> y(y8.begin(), y8.end()), fold(fold32.begin(), fold32.end());
+  std::vector<std::string> names;
+  for (std::int64_t j = 0; j < d; ++j) names.push_back("f/" + std::to_string(j));
+  const nlohmann::json spec = {{"normalise", {{"default", "standardize"}}}};
+
+  nlohmann::json out = {{"samples", n}, {"dims", d}, {"threads", threads}, {"results", nlohmann::json::array()}};
+  for (const auto& type : types) {
+    auto make = [&] { return std::unique_ptr<learn::Classifier>(new learn::Pipeline(names, spec, type, {})); };
+    learn::FitOptions fo;
+    const auto t0 = Clock::now();
+    const double acc = learn::cross_validation_accuracy(make, X, y, fold, fo, threads);
+    const double cv_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    // Latency: one model fitted on all samples, one sample at a time.
+    auto m = make();
+    m->fit(X, y, fo);
+    const int reps = 2000;
+    volatile double sink = 0;
+    const auto t1 = Clock::now();
+    for (int r = 0; r < reps; ++r) sink = sink + m->probability(X.row(r % n).data());
+    const double lat_us = std::chrono::duration<double, std::micro>(Clock::now() - t1).count() / reps;
+    nlohmann::json row = {{"classifier", type}, {"cv_seconds", cv_s}, {"accuracy", acc}, {"latency_us", lat_us}};
+    if (type == "gmm") {
+      const auto& g = dynamic_cast<const learn::GmmClassifier&>(dynamic_cast<learn::Pipeline&>(*m).classifier());
+      row["components"] = {g.components(0), g.components(1)};
+    }
+    out["results"].push_back(row);
+    std::cerr << type << ": cv " << cv_s << " s, accuracy " << acc << " %, latency " << lat_us << " us\n";
+  }
+  std::cout << out.dump(2) << "\n";
+  return 0;
+}
