@@ -23,6 +23,9 @@ const std::vector<Verb>& verbs() {
       {"extract", "extract feature vectors (thesis 4.4) from grasps.h5 into features.h5", register_extract},
       {"show", "render the tactile images of one grasp sample as a PNG", register_show},
 #endif
+#if GRASPML_HAS_EVAL
+      {"eval", "cross-validate features x classifiers: thesis result matrices, knowledge experiments, shards", register_eval},
+#endif
   };
   return table;
 }

@@ -24,5 +24,6 @@ void register_info(CLI::App& parent);
 void register_record(CLI::App& parent);
 void register_extract(CLI::App& parent);
 void register_show(CLI::App& parent);
+void register_eval(CLI::App& parent);
 
 }  // namespace graspml::app

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <opencv2/core/utility.hpp>
 #include <set>
 #include <unistd.h>
 
@@ -756,6 +757,7 @@ EvalReport run_eval(const EvalOptions& opt) {
     std::vector<std::int64_t> pos;  // table row -> position in eval_rows (-1 elsewhere)
     CellResult r;
     std::vector<std::string> errors;
+    bool transient = false;  // failed for a reason that may not repeat: not cached
     std::atomic<int> remaining{0};
   };
   std::vector<std::unique_ptr<Pending>> pending;
@@ -823,6 +825,10 @@ EvalReport run_eval(const EvalOptions& opt) {
     fs::create_directories(cache.dir, ec);
     if (ec) throw IoError(cache.dir + ": cannot create the cache folder: " + ec.message());
   }
+  // eval parallelises over folds itself; OpenCV's own worker threads inside
+  // each AdaBoost fit only oversubscribe the cores (and OpenCV Boost was seen
+  // to fail an internal assertion intermittently when nested in our threads).
+  cv::setNumThreads(1);
   // Fold tasks, all cells of the shard interleaved, on all cores.
   std::vector<std::pair<std::size_t, std::size_t>> tasks;  // (pending, fold)
   for (std::size_t i = 0; i < pending.size(); ++i)
@@ -883,6 +889,15 @@ EvalReport run_eval(const EvalOptions& opt) {
             } catch (const DataError& e) {
               std::lock_guard<std::mutex> lock(mu);
               p.errors.push_back("fold " + std::to_string(fold + 1) + ": " + e.detail());
+            } catch (const std::bad_alloc&) {
+              throw;
+            } catch (const std::exception& e) {
+              // A failure inside a classifier library (e.g. an OpenCV assertion):
+              // the cell is shown as "-" with the reason, and not cached, so a
+              // rerun tries it again.
+              std::lock_guard<std::mutex> lock(mu);
+              p.errors.push_back("fold " + std::to_string(fold + 1) + ": " + type + " failed: " + e.what());
+              p.transient = true;
             }
           }
           if (--p.remaining == 0) {
@@ -902,7 +917,12 @@ EvalReport run_eval(const EvalOptions& opt) {
                 r.correct += t == q;
               }
             }
-            cache_store(cache, p.kh, p.key, r);
+            if (p.transient) {
+              std::lock_guard<std::mutex> lock(mu);
+              warn(r.reason + " (not cached; a rerun tries again)");
+            } else {
+              cache_store(cache, p.kh, p.key, r);
+            }
           }
           progress.advance();
         },
