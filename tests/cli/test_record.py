@@ -61,7 +61,7 @@ class RecordTest(CliTest):
         env = dict(os.environ, GRASPML_CONFIG_DIR=CONFIGS)
         proc = subprocess.Popen([BIN, "record", "--hand", "sim:pjg", "--n", "200", "--seed", "5", "--threads", "1",
                                  "-o", out, "-q", *FAST], env=env, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.PIPE)
+                                stderr=subprocess.DEVNULL)
         deadline = time.time() + 240
         while not os.path.exists(out) and time.time() < deadline and proc.poll() is None:
             time.sleep(0.2)
@@ -119,6 +119,23 @@ class RecordTest(CliTest):
             with self.subTest(args=args):
                 self.assertFails(["record", "--n", "2", "-o", out, *args], code, pattern)
                 self.assertNoLeftovers("bad.h5")
+
+    def test_grid_stores_pose_and_quality(self):
+        out = self.path("g.h5")
+        run("record", "--hand", "sim:pjg", "--object", "box", "--strategy", "grid", "--grid", "2x1x2", "-o", out,
+            "-q", *FAST, check=0)
+        with h5py.File(out, "r") as f:
+            self.assertEqual(int(f.attrs["sequence_count"]), 4)
+            extra = [json.loads(e) for e in f["sequences/extra"][()]]
+            pose = f["sequences/pose"][()]
+        grid = [e["strategy"]["grid"] for e in extra]
+        self.assertEqual([(g["x"], g["z"], g["theta_deg"]) for g in grid],
+                         [(-0.05, 0.0, -180.0), (-0.05, 0.0, 180.0), (0.05, 0.0, -180.0), (0.05, 0.0, 180.0)])
+        for e, p, g in zip(extra, pose, grid):
+            self.assertTrue(0.0 <= e["quality"] <= 1.0)
+            self.assertAlmostEqual(p[0], g["x"])
+            self.assertAlmostEqual(p[1], g["z"])
+        self.assertEqual(len({e["force"] for e in extra}), 1)  # fixed physical parameters on a grid
 
     def test_existing_output_needs_append(self):
         out = self.path("e.h5")
