@@ -25,5 +25,6 @@ void register_record(CLI::App& parent);
 void register_extract(CLI::App& parent);
 void register_show(CLI::App& parent);
 void register_eval(CLI::App& parent);
+void register_action(CLI::App& parent);
 
 }  // namespace graspml::app
