@@ -209,6 +209,51 @@ GridData read_grid(const std::string& path, const GridReadOptions& opt) {
   return looks_like_hdf5(path) ? read_grid_h5(path, opt) : read_grid_csv(path, opt);
 }
 
+void write_predictions_csv(const ObjectModel& m, const MatrixXd& poses, const std::string& path, int threads) {
+  MatrixXd mean, var;
+  VectorXd smean, svar;
+  if (m.measurement_count()) m.predict(poses, &mean, &var, threads);
+  if (m.has_stability()) m.predict_stability(poses, &smean, &svar, threads);
+  std::string s = "x,z,theta";
+  for (const auto& n : m.measurement_names()) s += "," + n + "_mean," + n + "_var";
+  if (m.has_stability()) s += ",stability_mean,stability_var,p_stable";
+  s += "\n";
+  const double thr = m.stability_threshold();
+  for (Eigen::Index i = 0; i < poses.rows(); ++i) {
+    s += fmt(poses(i, 0)) + "," + fmt(poses(i, 1)) + "," + fmt(poses(i, 2));
+    for (Eigen::Index c = 0; c < mean.cols(); ++c) s += "," + fmt(mean(i, c)) + "," + fmt(var(i, c));
+    if (m.has_stability()) {
+      const double sd = std::sqrt(std::max(svar(i), 1e-300));
+      const double p = 0.5 * std::erfc(-(smean(i) - thr) / (sd * std::sqrt(2.0)));
+      s += "," + fmt(smean(i)) + "," + fmt(svar(i)) + "," + fmt(p);
+    }
+    s += "\n";
+  }
+  util::write_text_atomic(path, s);
+}
+
+ObjectModelOptions object_model_options_from_json(const nlohmann::json& j) {
+  ObjectModelOptions o;
+  try {
+    o.covariance = j.value("covariance", o.covariance);
+    o.inference = j.value("inference", o.inference);
+    o.inducing_fraction = j.value("inducing_fraction", o.inducing_fraction);
+    o.inducing_count = j.value("inducing_count", o.inducing_count);
+    o.inducing_method = j.value("inducing_method", o.inducing_method);
+    o.restarts = j.value("restarts", o.restarts);
+    o.max_evaluations = j.value("max_evaluations", o.max_evaluations);
+    o.stability_threshold = j.value("stability_threshold", o.stability_threshold);
+    o.exact_hyper_subset = j.value("exact_hyper_subset", o.exact_hyper_subset);
+  } catch (const nlohmann::json::exception& e) {
+    throw UsageError(std::string("bad gp configuration value: ") + e.what());
+  }
+  if (!(o.inducing_fraction > 0 && o.inducing_fraction <= 1)) throw UsageError("inducing_fraction must be in (0, 1]");
+  if (o.restarts < 0) throw UsageError("restarts must be >= 0");
+  if (o.max_evaluations < 1) throw UsageError("max_evaluations must be >= 1");
+  if (o.inducing_count < 0) throw UsageError("inducing_count must be >= 0");
+  return o;
+}
+
 void write_grid_csv(const GridData& g, const std::string& path) {
   std::string s = "x,z,theta";
   for (const auto& n : g.measurement_names) s += "," + n;

@@ -42,6 +42,15 @@ struct NumericTable {
 /// naming file:line and column for a missing column or a non-number.
 NumericTable read_csv_columns(const std::string& path, const std::vector<std::string>& wanted);
 
+/// Predictions at the poses as CSV: x, z, theta, then <channel>_mean and
+/// <channel>_var per measurement channel, then (with a stability GP)
+/// <stability>_mean, <stability>_var and p_stable = Φ((mean - threshold) / sd).
+void write_predictions_csv(const ObjectModel& m, const Eigen::MatrixXd& poses, const std::string& path, int threads);
+
+/// ObjectModelOptions from configs/gp.json's keys (unknown keys ignored here;
+/// util::apply_overrides checks --set keys against the file).
+ObjectModelOptions object_model_options_from_json(const nlohmann::json& j);
+
 /// Write a grid as CSV (x, z, theta, measurement names..., stability).
 void write_grid_csv(const GridData& g, const std::string& path);
 
