@@ -27,3 +27,8 @@ if(TARGET graspml_learn)
   add_executable(bench_learn bench_learn.cpp)
   target_link_libraries(bench_learn PRIVATE graspml::learn)
 endif()
+if(TARGET graspml_gp)
+  # GP object-model workload of one planning experiment; scripts/bench/gp_vs_sklearn.py drives it.
+  add_executable(bench_gp bench_gp.cpp)
+  target_link_libraries(bench_gp PRIVATE graspml::gp)
+endif()
