@@ -26,6 +26,9 @@ const std::vector<Verb>& verbs() {
 #if GRASPML_HAS_EVAL
       {"eval", "cross-validate features x classifiers: thesis result matrices, knowledge experiments, shards", register_eval},
 #endif
+#if GRASPML_HAS_GP
+      {"gp", "Gaussian-process object models from pose grids: fit, predict, eval (exact vs FITC), synth", register_gp},
+#endif
 #if GRASPML_HAS_ACTION
       {"action", "embodiment-independent grasp actions: validate, translate and run an abstract state machine (thesis ch. 3)", register_action},
 #endif
