@@ -1,6 +1,7 @@
 // Feature extraction speed: 18,000 SDH sequences, last sample (issue 4 goal:
 // all seven representations in under 2 s on 2 cores).
-//   build-*/bench/bench_features --benchmark_min_time=1
+//   build-*/bench/bench_features
+// "Time" is wall-clock, "CPU" is the CPU time of all threads of the process.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -94,13 +95,13 @@ void BM_AllSevenFromFile(benchmark::State& st) {
 }
 }  // namespace
 
-BENCHMARK(BM_Raw)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Pca)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Moments)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Histogram)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Partition)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Lbp)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_RowCol)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_AllSeven)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_AllSevenFromFile)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_Raw)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Pca)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Moments)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Histogram)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Partition)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Lbp)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_RowCol)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_AllSeven)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_AllSevenFromFile)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK_MAIN();

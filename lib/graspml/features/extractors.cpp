@@ -46,7 +46,8 @@ void histogram(const Frame& I, double full_scale, int bins, float* out) {
   const double scale = bins / full_scale;
   for (Eigen::Index y = 0; y < I.rows(); ++y)
     for (Eigen::Index x = 0; x < I.cols(); ++x) {
-      const double b = std::floor(static_cast<double>(I(y, x)) * scale);
+      // Truncation equals floor for b > 0; b <= 0 goes to bin 0 (inputs are finite).
+      const double b = static_cast<double>(I(y, x)) * scale;
       const int k = b <= 0 ? 0 : (b >= bins ? bins - 1 : static_cast<int>(b));
       out[k] += 1.0f;
     }
@@ -121,6 +122,10 @@ int LbpOperator::code(const double* img, int rows, int cols, int r, int c) const
     const double v = (1 - dr) * top + dr * bottom;
     bits[i] = (v - centre >= 0) ? 1u : 0u;
   }
+  return code_from_bits(bits);
+}
+
+int LbpOperator::code_from_bits(const unsigned* bits) const {
   // Bit changes along the chain 0..P-1 (not wrapped): a pattern with <= 2 such
   // changes has <= 2 circular changes too, i.e. it is uniform.
   int changes = 0;
@@ -160,6 +165,43 @@ TiledLbp::TiledLbp(const LbpOperator& op, const std::vector<std::pair<int, int>>
     rows_ = std::max(rows_, sizes[s].first);
   }
   cols_ = x;
+  pad_ = static_cast<int>(std::ceil(op.radius())) + 1;
+  prow_ = rows_ + 2 * pad_;
+  pcol_ = cols_ + 2 * pad_;
+  const int P = op.points();
+  minr_.resize(static_cast<std::size_t>(P) * rows_);
+  maxr_.resize(minr_.size());
+  dr_.resize(minr_.size());
+  minc_.resize(static_cast<std::size_t>(P) * cols_);
+  maxc_.resize(minc_.size());
+  dc_.resize(minc_.size());
+  if (P <= 16) {
+    // Code of every bit pattern, so that a pixel costs one table look-up.
+    lut_.resize(std::size_t{1} << P);
+    unsigned bits[32];
+    for (std::size_t pat = 0; pat < lut_.size(); ++pat) {
+      for (int i = 0; i < P; ++i) bits[i] = (pat >> i) & 1u;
+      lut_[pat] = static_cast<std::uint16_t>(op.code_from_bits(bits));
+    }
+  }
+  for (int i = 0; i < P; ++i) {
+    axis_.push_back(op.row_offsets()[i] == std::floor(op.row_offsets()[i]) &&
+                    op.col_offsets()[i] == std::floor(op.col_offsets()[i]));
+    for (int r = 0; r < rows_; ++r) {
+      const double rr = r + op.row_offsets()[i];
+      const std::size_t k = static_cast<std::size_t>(i) * rows_ + r;
+      minr_[k] = static_cast<int>(std::floor(rr));
+      maxr_[k] = static_cast<int>(std::ceil(rr));
+      dr_[k] = rr - minr_[k];
+    }
+    for (int c = 0; c < cols_; ++c) {
+      const double cc = c + op.col_offsets()[i];
+      const std::size_t k = static_cast<std::size_t>(i) * cols_ + c;
+      minc_[k] = static_cast<int>(std::floor(cc));
+      maxc_[k] = static_cast<int>(std::ceil(cc));
+      dc_[k] = cc - minc_[k];
+    }
+  }
 }
 
 void TiledLbp::tile(const std::vector<Frame>& frames, std::vector<double>& img) const {
@@ -173,12 +215,47 @@ void TiledLbp::tile(const std::vector<Frame>& frames, std::vector<double>& img) 
 }
 
 void TiledLbp::histogram(const std::vector<Frame>& frames, float* out) const {
+  // Zero-padded tiled image: reads outside the tiled image give 0, as in
+  // scikit-image's constant mode, without bounds checks.
   thread_local std::vector<double> img;
-  tile(frames, img);
+  img.assign(static_cast<std::size_t>(prow_) * pcol_, 0.0);
+  for (std::size_t s = 0; s < frames.size(); ++s) {
+    const Frame& f = frames[s];
+    for (Eigen::Index r = 0; r < f.rows(); ++r) {
+      double* row = img.data() + static_cast<std::size_t>(r + pad_) * pcol_ + pad_ + offsets_[s];
+      for (Eigen::Index c = 0; c < f.cols(); ++c) row[c] = f(r, c);
+    }
+  }
   std::fill(out, out + op_.bins(), 0.0f);
+  const int P = op_.points();
+  unsigned bits[32];
   for (std::size_t s = 0; s < frames.size(); ++s)
     for (int r = 0; r < sizes_[s].first; ++r)
-      for (int c = 0; c < sizes_[s].second; ++c) out[op_.code(img.data(), rows_, cols_, r, offsets_[s] + c)] += 1.0f;
+      for (int c0 = 0; c0 < sizes_[s].second; ++c0) {
+        const int c = offsets_[s] + c0;
+        const double centre = img[static_cast<std::size_t>(r + pad_) * pcol_ + c + pad_];
+        unsigned pattern = 0;
+        for (int i = 0; i < P; ++i) {
+          const std::size_t kr = static_cast<std::size_t>(i) * rows_ + r, kc = static_cast<std::size_t>(i) * cols_ + c;
+          if (axis_[static_cast<std::size_t>(i)]) {
+            // Integer offset: dr = dc = 0 and the interpolation is the pixel itself, exactly.
+            const double v = img[static_cast<std::size_t>(minr_[kr] + pad_) * pcol_ + pad_ + minc_[kc]];
+            bits[i] = (v - centre >= 0) ? 1u : 0u;
+            pattern |= bits[i] << i;
+            continue;
+          }
+          const double* top_row = img.data() + static_cast<std::size_t>(minr_[kr] + pad_) * pcol_ + pad_;
+          const double* bot_row = img.data() + static_cast<std::size_t>(maxr_[kr] + pad_) * pcol_ + pad_;
+          const double dr = dr_[kr], dc = dc_[kc];
+          // Same operations in the same order as LbpOperator::code (bit-exact).
+          const double top = (1 - dc) * top_row[minc_[kc]] + dc * top_row[maxc_[kc]];
+          const double bottom = (1 - dc) * bot_row[minc_[kc]] + dc * bot_row[maxc_[kc]];
+          const double v = (1 - dr) * top + dr * bottom;
+          bits[i] = (v - centre >= 0) ? 1u : 0u;
+          pattern |= bits[i] << i;
+        }
+        out[lut_.empty() ? op_.code_from_bits(bits) : lut_[pattern]] += 1.0f;
+      }
 }
 
 }  // namespace graspml::features

@@ -3,6 +3,7 @@
 /// one rows x cols tactile matrix I(y, x) (y = row, x = column) at a time.
 /// Each writes a fixed number of floats to `out`; arithmetic is done in double.
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "graspml/data/grasp_sequence.hpp"
@@ -54,6 +55,10 @@ class LbpOperator {
   int bins() const { return P_ * (P_ - 1) + 3; }
   /// Code of pixel (r, c) of a rows x cols row-major double image.
   int code(const double* img, int rows, int cols, int r, int c) const;
+  /// Code of a pixel from its P neighbour bits (bit i = neighbour i >= centre).
+  int code_from_bits(const unsigned* bits) const;
+  const std::vector<double>& row_offsets() const { return rp_; }
+  const std::vector<double>& col_offsets() const { return cp_; }
   /// Codes of every pixel of the image, row-major.
   std::vector<int> codes(const double* img, int rows, int cols) const;
 
@@ -82,7 +87,9 @@ class TiledLbp {
   /// Tile the frames (same order and sizes as at construction) into `img`
   /// (image_rows x image_cols, row-major), zeros elsewhere.
   void tile(const std::vector<Frame>& frames, std::vector<double>& img) const;
-  /// The bins() counts of LBP codes over the sensors' taxels.
+  /// The bins() counts of LBP codes over the sensors' taxels. Same codes as
+  /// LbpOperator::code on the tiled image, computed with precomputed
+  /// interpolation tables on a zero-padded copy (no bounds checks).
   void histogram(const std::vector<Frame>& frames, float* out) const;
 
  private:
@@ -90,6 +97,14 @@ class TiledLbp {
   std::vector<std::pair<int, int>> sizes_;
   std::vector<int> offsets_;
   int rows_ = 0, cols_ = 0, gap_ = 1;
+  // Padded image: pad_ zero rows/cols on every side.
+  int pad_ = 2, prow_ = 0, pcol_ = 0;
+  // Per neighbour i and image row r (column c): floor/ceil of r + rp[i] and the
+  // fraction dr, exactly as LbpOperator::code computes them ([i * rows_ + r]).
+  std::vector<int> minr_, maxr_, minc_, maxc_;
+  std::vector<double> dr_, dc_;
+  std::vector<bool> axis_;  // neighbour i has integer offsets (no interpolation)
+  std::vector<std::uint16_t> lut_;  // code of each P-bit pattern (P <= 16)
 };
 
 }  // namespace graspml::features

@@ -374,10 +374,34 @@ void Extractor::extract(const data::GraspSequence& seq, std::size_t t, float* ou
   }
 }
 
+namespace {
+void check_finite_sample(const data::HandSpec& hand, const ExtractSpec& spec, const std::vector<std::size_t>& sensors,
+                         const data::GraspSequence& q, std::size_t t) {
+  if (!spec.representations.empty())
+    for (std::size_t s : sensors) {
+      const std::size_t n = static_cast<std::size_t>(hand.sensors[s].taxel_count());
+      const float* v = q.tactile[s].data() + t * n;
+      for (std::size_t k = 0; k < n; ++k)
+        if (!std::isfinite(v[k]))
+          throw DataError("sequence '" + q.id + "' sample " + std::to_string(t),
+                          "sensor '" + hand.sensors[s].name + "' taxel " + std::to_string(k) +
+                              " is not finite (NaN or Inf); features would be undefined");
+    }
+  if (spec.joints) {
+    const auto jv = q.joint_vector(hand.joints.size(), t);
+    for (std::size_t j = 0; j < jv.size(); ++j)
+      if (!std::isfinite(jv[j]))
+        throw DataError("sequence '" + q.id + "' sample " + std::to_string(t),
+                        "joint '" + hand.joints[j].name + "' is not finite (NaN or Inf)");
+  }
+}
+}  // namespace
+
 FeatureTable extract_features(const data::HandSpec& hand, const std::vector<data::GraspSequence>& seqs,
                               const ExtractSpec& spec, int threads, std::int64_t first_sequence_index) {
   spec.validate(hand);
   const Extractor ex(hand, spec);
+  const std::vector<std::size_t> sensor_idx = spec.sensor_indices(hand);
   // Rows of each sequence first (cheap), so that workers write disjoint rows.
   std::vector<std::vector<SampleRef>> picks(seqs.size());
   std::vector<std::size_t> row0(seqs.size() + 1, 0);
@@ -407,26 +431,33 @@ FeatureTable extract_features(const data::HandSpec& hand, const std::vector<data
   auto& g_str = t.groups["strategy"];
   auto& g_ses = t.groups["session"];
 
+  // Blocks of sequences per task keep the scheduling overhead small.
+  constexpr std::size_t kBlock = 64;
   util::parallel_for(
-      seqs.size(),
-      [&](std::size_t i) {
-        const auto& q = seqs[i];
-        for (std::size_t k = 0; k < picks[i].size(); ++k) {
-          const std::size_t row = row0[i] + k;
-          float* out = t.X.data() + row * ex.size();
-          ex.extract(q, static_cast<std::size_t>(picks[i][k].t), out);
-          for (std::size_t c = 0; c < ex.size(); ++c)
-            if (!std::isfinite(out[c]))
-              throw DataError("sequence '" + q.id + "' sample " + std::to_string(picks[i][k].t),
-                              "feature '" + ex.names()[c] + "' is not finite (NaN or Inf in the raw data?)");
-          t.label[row] = picks[i][k].label;
-          t.sequence[row] = first_sequence_index + static_cast<std::int64_t>(i);
-          t.sequence_id[row] = q.id;
-          t.time_index[row] = picks[i][k].t;
-          g_obj[row] = q.object;
-          g_cls[row] = q.object_class;
-          g_str[row] = q.strategy;
-          g_ses[row] = q.session;
+      (seqs.size() + kBlock - 1) / kBlock,
+      [&](std::size_t b) {
+        for (std::size_t i = b * kBlock; i < std::min(seqs.size(), (b + 1) * kBlock); ++i) {
+          const auto& q = seqs[i];
+          for (std::size_t k = 0; k < picks[i].size(); ++k) {
+            const std::size_t row = row0[i] + k;
+            float* out = t.X.data() + row * ex.size();
+            // Histogram and LBP counts stay finite when a taxel is NaN, so check the
+            // inputs themselves: NaN never reaches X silently.
+            check_finite_sample(hand, spec, sensor_idx, q, static_cast<std::size_t>(picks[i][k].t));
+            ex.extract(q, static_cast<std::size_t>(picks[i][k].t), out);
+            for (std::size_t c = 0; c < ex.size(); ++c)
+              if (!std::isfinite(out[c]))
+                throw DataError("sequence '" + q.id + "' sample " + std::to_string(picks[i][k].t),
+                                "feature '" + ex.names()[c] + "' is not finite (NaN or Inf in the raw data?)");
+            t.label[row] = picks[i][k].label;
+            t.sequence[row] = first_sequence_index + static_cast<std::int64_t>(i);
+            t.sequence_id[row] = q.id;
+            t.time_index[row] = picks[i][k].t;
+            g_obj[row] = q.object;
+            g_cls[row] = q.object_class;
+            g_str[row] = q.strategy;
+            g_ses[row] = q.session;
+          }
         }
       },
       threads);

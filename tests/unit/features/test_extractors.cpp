@@ -193,3 +193,31 @@ TEST(Lbp, TiledHandMatchesScikitImage) {
   for (auto [r, c] : sizes) taxels += r * c;
   EXPECT_EQ(std::accumulate(hist.begin(), hist.end(), 0.0f), static_cast<float>(taxels));
 }
+
+TEST(Lbp, FastTiledHistogramEqualsPixelByPixelCodes) {
+  // The padded, table-driven histogram must give the codes of LbpOperator::code
+  // on the tiled image, for other P and R too (ties from small integer values).
+  util::Rng rng(77);
+  for (auto [P, R] : {std::pair{8, 1.0}, std::pair{16, 2.0}, std::pair{4, 1.5}}) {
+    const std::vector<std::pair<int, int>> sizes = {{13, 6}, {14, 6}, {5, 7}};
+    std::vector<Mat> mats;
+    for (auto [r, c] : sizes) {
+      Mat m(r, c);
+      for (int i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.below(4));
+      mats.push_back(m);
+    }
+    std::vector<Frame> frames;
+    for (const auto& m : mats) frames.push_back(frame_of(m));
+    LbpOperator op(P, R);
+    TiledLbp tl(op, sizes);
+    std::vector<double> img;
+    tl.tile(frames, img);
+    std::vector<float> expect(static_cast<std::size_t>(op.bins()), 0.0f), got(expect.size());
+    for (std::size_t s = 0; s < sizes.size(); ++s)
+      for (int r = 0; r < sizes[s].first; ++r)
+        for (int c = 0; c < sizes[s].second; ++c)
+          expect[static_cast<std::size_t>(op.code(img.data(), tl.image_rows(), tl.image_cols(), r, tl.offset(s) + c))] += 1;
+    tl.histogram(frames, got.data());
+    EXPECT_EQ(got, expect) << "P=" << P << " R=" << R;
+  }
+}

@@ -205,7 +205,14 @@ TEST(Extract, NanInRawDataIsAnErrorNamingTheSequence) {
   q.tactile[1][15 + 4] = std::numeric_limits<float>::quiet_NaN();  // sample 1
   const std::string msg = error_of([&] { extract_features(h, {q}, spec_of({"moments"}), 1); });
   EXPECT_NE(msg.find("sequence 'broken' sample 1"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("moments/b/m00"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("sensor 'b' taxel 4"), std::string::npos) << msg;
+  // Counting representations would hide a NaN (it falls in no bin / sets no bit): still refused.
+  for (const char* rep : {"histogram", "lbp", "partition"})
+    EXPECT_THROW(extract_features(h, {q}, spec_of({rep}), 1), DataError) << rep;
+  auto qj = fixtures::random_sequence(h, "joint", 1, 1, data::Label::Stable);
+  qj.joints[1] = std::numeric_limits<float>::infinity();
+  EXPECT_THROW(extract_features(h, {qj}, spec_of({}, true), 1), DataError);
+  EXPECT_NO_THROW(extract_features(h, {qj}, spec_of({"moments"}, false), 1));
   // The first sample alone is clean.
   ExtractSpec first = spec_of({"moments"});
   first.samples = SampleSelection::parse("every:5");
