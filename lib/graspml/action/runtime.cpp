@@ -18,14 +18,8 @@ RunReport run_csm(ConcreteStateMachine& csm, World& world, const RunOptions& opt
     for (auto& c : csm.states[s].controllers) c->enter(bus);
     rep.visits.push_back({csm.states[s].name, t, t, 0, {}});
   };
-  world.sense(bus);
-  bus.set("clock", "simulation clock", {t});
-  enter(cur);
-  while (true) {
-    world.sense(bus);
-    bus.set("clock", "simulation clock", {t});
-    bus.set("state_time", "state clock", {t - entered});
-    if (step % std::max<std::size_t>(1, opt.trace_every) == 0) {
+  auto record = [&] {
+    if (is_end(csm.states[cur].type) || step % std::max<std::size_t>(1, opt.trace_every) == 0) {
       if (rep.trace_names.empty())
         for (const auto& s : bus.all()) rep.trace_names.push_back(s.type);
       rep.trace_time.push_back(t);
@@ -37,8 +31,17 @@ RunReport run_csm(ConcreteStateMachine& csm, World& world, const RunOptions& opt
       }
       rep.trace_values.push_back(std::move(row));
     }
+  };
+  world.sense(bus);
+  bus.set("clock", "simulation clock", {t});
+  enter(cur);
+  while (true) {
+    world.sense(bus);
+    bus.set("clock", "simulation clock", {t});
+    bus.set("state_time", "state clock", {t - entered});
     auto& st = csm.states[cur];
     if (is_end(st.type)) {
+      record();
       rep.outcome = st.type == StateType::Success ? "success" : "failure";
       rep.end_state = st.name;
       break;
@@ -66,6 +69,7 @@ RunReport run_csm(ConcreteStateMachine& csm, World& world, const RunOptions& opt
       enter(next);
       continue;  // the new state's controllers act from this same instant
     }
+    record();  // one sample per step, in the state that acts during it
     std::vector<ControlOutput> outs;
     for (auto& c : st.controllers) outs.push_back(c->control(bus));
     world.arm().command(arbitrate(outs, ControlType::ArmCartesian, 4));
