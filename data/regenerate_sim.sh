@@ -7,14 +7,13 @@ set -eu
 GM=${1:-grasp-ml}
 cd "$(dirname "$0")"
 rm -f sim_pjg.h5 sim_3f.h5
-C=--created=2026-12-12T00:00:00Z
-R="$GM record -q $C"
-# Parallel-jaw gripper (WRT-102-like): 200 grasps
-$R --hand sim:pjg --object cylinder     --strategy side      --n 80 --seed 7  -o sim_pjg.h5
-$R --hand sim:pjg --object box          --strategy top       --n 50 --seed 8  -o sim_pjg.h5 --append
-$R --hand sim:pjg --object bottle       --strategy side      --n 40 --seed 9  -o sim_pjg.h5 --append
+R="$GM record -q --created=2026-12-12T00:00:00Z"
+# Parallel-jaw gripper (WRT-102-like): 160 grasps
+$R --hand sim:pjg --object cylinder     --strategy side      --n 60 --seed 7  -o sim_pjg.h5
+$R --hand sim:pjg --object box          --strategy top       --n 40 --seed 8  -o sim_pjg.h5 --append
+$R --hand sim:pjg --object bottle       --strategy side      --n 30 --seed 9  -o sim_pjg.h5 --append
 $R --hand sim:pjg --object sauce_bottle --strategy spherical --n 30 --seed 10 -o sim_pjg.h5 --append --scale 0.75
-# Three-finger hand (SDH-like, distal sensors): 120 grasps
-$R --hand sim:3f  --object cylinder     --strategy side      --n 60 --seed 11 -o sim_3f.h5
-$R --hand sim:3f  --object bottle       --strategy side      --n 30 --seed 12 -o sim_3f.h5 --append
-$R --hand sim:3f  --object sphere       --strategy top       --n 30 --seed 13 -o sim_3f.h5 --append --scale 1.25
+# Three-finger hand (SDH-like, distal sensors): 90 grasps
+$R --hand sim:3f  --object cylinder     --strategy side      --n 50 --seed 11 -o sim_3f.h5
+$R --hand sim:3f  --object bottle       --strategy side      --n 25 --seed 12 -o sim_3f.h5 --append --scale 1.25
+$R --hand sim:3f  --object bottle       --strategy spherical --n 15 --seed 13 -o sim_3f.h5 --append
