@@ -122,6 +122,31 @@ TEST_F(Batch, HierarchyNodesFollowTheGroups) {
   }
 }
 
+TEST_F(Batch, LearningCurveUnitsHaveTheRequestedBalancedSizes) {
+  auto o = base();
+  o.data = {d1};
+  o.protocol = "curve";
+  o.sizes = {20, 40, 60};
+  const Plan p = plan_eval(o);
+  ASSERT_EQ(p.units.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto& u = p.units[i];
+    EXPECT_EQ(u.info.part, "n=" + std::to_string(o.sizes[i]));
+    ASSERT_EQ(u.eval_rows.size(), o.sizes[i]);
+    std::size_t st = 0;
+    for (auto r : u.eval_rows) st += p.labels[0][r];
+    EXPECT_EQ(st, o.sizes[i] / 2);
+  }
+  o.sizes = {400};  // more than the data set holds
+  EXPECT_THROW(plan_eval(o), DataError);
+  // --max-samples caps a unit, balanced.
+  o = base();
+  o.data = {d1};
+  o.max_samples = 30;
+  const Plan q = plan_eval(o);
+  EXPECT_EQ(q.units[0].eval_rows.size(), 30u);
+}
+
 TEST_F(Batch, BadInputIsAClearError) {
   auto o = base();
   o.folds = 60;  // D2 has fewer than 60 samples of a class after balancing
