@@ -7,6 +7,7 @@
 #
 # SCALE multiplies the five large data sets (1 = thesis size; 0.1 runs in a
 # few minutes). Needs a Release build (GRASPML_BIN, default build/...).
+# EVAL_FEATURES, EVAL_CLASSIFIERS (default all) and EVAL_ARGS pass options on.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 scale="${1:-1}"
@@ -27,7 +28,7 @@ done
 rm -rf "$work/eval"
 echo "== eval: ${#data[@]} data sets x all features x all classifiers, 10-fold"
 start=$(date +%s.%N)
-"$gm" eval --data "${data[@]}" --features all --classifiers all --threads "$threads" -o "$work/eval" -q ${EVAL_ARGS:-}
+"$gm" eval --data "${data[@]}" --features "${EVAL_FEATURES:-all}" --classifiers "${EVAL_CLASSIFIERS:-all}" --threads "$threads" -o "$work/eval" -q ${EVAL_ARGS:-}
 end=$(date +%s.%N)
 echo "== wall time: $(echo "$end - $start" | bc) s"
 echo "== matrix: $work/eval/matrix.md"
