@@ -113,26 +113,52 @@ InferenceStats metropolis(const LogDensity& log_target, PoseMatrix& particles, c
 
 InferenceStats metropolis_update(const ObjectModel& model, const std::vector<Observation>& history, const Prior& prior,
                                  PoseMatrix& particles, const MetropolisOptions& opt, util::Rng& rng, int threads) {
-  if (opt.resample && !history.empty()) {
-    const std::vector<Observation> one{history.back()};
-    const Eigen::VectorXd w = normalise_log_weights(history_log_likelihood(model, one, particles, threads));
+  auto proposal_sigma = [&]() {
+    const Pose spread = particle_std(particles);
+    Pose sigma;
+    for (int k = 0; k < 3; ++k)
+      sigma[k] = std::max(opt.proposal_scale * spread[k], opt.min_sigma_fraction * prior.sigma[k]);
+    return sigma;
+  };
+  const bool with_prior = opt.include_prior;
+  if (!opt.resample || history.empty()) {
+    LogDensity target = [&](const PoseMatrix& p) {
+      Eigen::VectorXd lt = history_log_likelihood(model, history, p, 1);
+      if (with_prior) lt += gaussian_log_density(p, prior.mean, prior.sigma);
+      return lt;
+    };
+    return metropolis(target, particles, proposal_sigma(), opt.iterations, rng, threads);
+  }
+  // Tempered resample-move: see MetropolisOptions::resample.
+  const std::vector<Observation> earlier(history.begin(), history.end() - 1);
+  const std::vector<Observation> newest{history.back()};
+  const int stages = std::max(1, opt.stages);
+  InferenceStats total;
+  double accepted = 0.0;
+  int done = 0;
+  for (int k = 1; k <= stages; ++k) {
+    const Eigen::VectorXd ll_new = history_log_likelihood(model, newest, particles, threads);
+    const Eigen::VectorXd w = normalise_log_weights(ll_new / static_cast<double>(stages));
     const auto idx = systematic_resample(w, static_cast<std::size_t>(particles.rows()), rng);
     PoseMatrix next(particles.rows(), 3);
-    for (std::size_t k = 0; k < idx.size(); ++k)
-      next.row(static_cast<Eigen::Index>(k)) = particles.row(static_cast<Eigen::Index>(idx[k]));
+    for (std::size_t r = 0; r < idx.size(); ++r)
+      next.row(static_cast<Eigen::Index>(r)) = particles.row(static_cast<Eigen::Index>(idx[r]));
     particles = std::move(next);
+    const double beta = static_cast<double>(k) / stages;
+    LogDensity target = [&](const PoseMatrix& p) {
+      Eigen::VectorXd lt = beta * history_log_likelihood(model, newest, p, 1);
+      if (!earlier.empty()) lt += history_log_likelihood(model, earlier, p, 1);
+      if (with_prior) lt += gaussian_log_density(p, prior.mean, prior.sigma);
+      return lt;
+    };
+    // Spread the iterations over the stages (the remainder goes to the last).
+    const int iters = k < stages ? opt.iterations / stages : opt.iterations - done;
+    const InferenceStats st = metropolis(target, particles, proposal_sigma(), iters, rng, threads);
+    accepted += st.acceptance * iters;
+    done += iters;
   }
-  const Pose spread = particle_std(particles);
-  Pose sigma;
-  for (int k = 0; k < 3; ++k)
-    sigma[k] = std::max(opt.proposal_scale * spread[k], opt.min_sigma_fraction * prior.sigma[k]);
-  const bool with_prior = opt.include_prior;
-  LogDensity target = [&](const PoseMatrix& p) {
-    Eigen::VectorXd lt = history_log_likelihood(model, history, p, 1);
-    if (with_prior) lt += gaussian_log_density(p, prior.mean, prior.sigma);
-    return lt;
-  };
-  return metropolis(target, particles, sigma, opt.iterations, rng, threads);
+  total.acceptance = done ? accepted / done : 0.0;
+  return total;
 }
 
 }  // namespace graspml::plan

@@ -86,12 +86,17 @@ struct MetropolisOptions {
   /// Target prior(O) · likelihood; false targets the likelihood alone (the
   /// printed algorithm's flat prior).
   bool include_prior = true;
-  /// Beyond the printed algorithm: before the chains run, weigh the particles
-  /// by the newest observation's likelihood and resample them systematically
-  /// (resample-move, Gilks & Berzuini 2001). Chains stuck in a mode that the
-  /// new grasp rules out are then dropped at once instead of having to walk
-  /// out of it in 50 local steps; the target of the chains is unchanged.
+  /// Beyond the printed algorithm: tempered resample-move (Del Moral, Doucet &
+  /// Jasra 2006; Gilks & Berzuini 2001). The newest grasp's likelihood L is
+  /// brought in over `stages` steps: weigh by L^(1/stages), resample
+  /// systematically, then iterations/stages Metropolis iterations targeting
+  /// prior · (earlier grasps) · L^(k/stages). Chains in a mode the new grasp
+  /// rules out are dropped at once instead of having to walk out in 50 local
+  /// steps, and the tempering keeps a sharp likelihood from collapsing the set
+  /// onto a few particles. The final target is the same posterior; the total
+  /// number of Metropolis iterations stays `iterations`.
   bool resample = false;
+  int stages = 5;
 };
 
 /// Algorithm 5.5 with the target P(O) Π_j P(T*_j | T(G_j, O)) over all grasps.

@@ -125,12 +125,13 @@ PlannerConfig PlannerConfig::from_json(const json& j, const std::string& where) 
   c.probe_stability_choice = r.boolean("probe_stability_choice", false);
   if (r.has("metropolis")) {
     Reader m(r.at("metropolis"), where, "planner.metropolis",
-             {"iterations", "proposal_scale", "min_sigma_fraction", "include_prior", "resample"});
+             {"iterations", "proposal_scale", "min_sigma_fraction", "include_prior", "resample", "stages"});
     c.metropolis.iterations = static_cast<int>(m.integer("iterations", 50, 0, 1'000'000));
     c.metropolis.proposal_scale = m.number("proposal_scale", 0.5, 0.0, 1e6);
     c.metropolis.min_sigma_fraction = m.number("min_sigma_fraction", 0.01, 0.0, 1e6);
     c.metropolis.include_prior = m.boolean("include_prior", true);
     c.metropolis.resample = m.boolean("resample", false);
+    c.metropolis.stages = static_cast<int>(m.integer("stages", 5, 1, 1000));
     if (!(c.metropolis.proposal_scale > 0 || c.metropolis.min_sigma_fraction > 0))
       m.fail("planner.metropolis", "needs proposal_scale > 0 or min_sigma_fraction > 0");
   }

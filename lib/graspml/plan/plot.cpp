@@ -71,16 +71,15 @@ void draw_panel(cv::Mat& img, const cv::Rect& box, const PoseMatrix& particles, 
     if (inside(p)) cv::circle(img, p, 2, green, cv::FILLED, cv::LINE_AA);
   }
   if (items.grasp) {
+    // The executed grasp: its centre and a short piece of the closing axis
+    // (the jaws themselves are a full object width away, outside this view).
     const Pose& g = *items.grasp;
     const double t = g[2] * kDeg;
-    const double nx = -std::sin(t), ny = std::cos(t), tx = std::cos(t), ty = std::sin(t);
-    cv::Point a = f.to_px(g[0] - 1.3 * nx, g[1] - 1.3 * ny), b = f.to_px(g[0] + 1.3 * nx, g[1] + 1.3 * ny);
-    if (cv::clipLine(f.area, a, b)) cv::line(img, a, b, black, 1, cv::LINE_AA);
-    for (double side : {-1.3, 1.3}) {
-      cv::Point c = f.to_px(g[0] + side * nx - 0.25 * tx, g[1] + side * ny - 0.25 * ty);
-      cv::Point d = f.to_px(g[0] + side * nx + 0.25 * tx, g[1] + side * ny + 0.25 * ty);
-      if (cv::clipLine(f.area, c, d)) cv::line(img, c, d, black, 3, cv::LINE_AA);
-    }
+    const double nx = -std::sin(t), ny = std::cos(t);
+    cv::Point a = f.to_px(g[0] - 0.35 * nx, g[1] - 0.35 * ny), b = f.to_px(g[0] + 0.35 * nx, g[1] + 0.35 * ny);
+    if (cv::clipLine(f.area, a, b)) cv::line(img, a, b, black, 2, cv::LINE_AA);
+    const cv::Point c = f.to_px(g[0], g[1]);
+    if (inside(c)) cv::circle(img, c, 5, black, 1, cv::LINE_AA);
   }
   if (items.true_pose) {
     const cv::Point p = f.to_px((*items.true_pose)[0], (*items.true_pose)[1]);

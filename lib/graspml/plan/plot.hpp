@@ -2,7 +2,7 @@
 /// Posterior particle files: CSV (x, y, theta per particle) and a PNG in the
 /// style of Figs. 5.5 and 5.10 — particle positions as green dots, a quarter of
 /// them with a blue line in their orientation θ0, the true pose as a red
-/// cross, the executed grasp as a black jaw line. Drawn with OpenCV.
+/// cross, the executed grasp as a black circle with a piece of its closing axis. Drawn with OpenCV.
 #include <optional>
 #include <string>
 
