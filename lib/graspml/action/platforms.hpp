@@ -105,9 +105,7 @@ class KinWorld : public World {
   std::array<double, 3> arm_, arm_target_, obj_;
   double arm_speed_ = 0;
   std::vector<double> aperture_, aperture_target_;
-  bool attached_ = false;
   double t_ = 0;
-  std::array<double, 3> attach_offset_{};
 };
 
 /// A platform ready to translate and run: its factory and, for kin:*, a world.
