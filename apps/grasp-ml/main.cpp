@@ -29,6 +29,9 @@ const std::vector<Verb>& verbs() {
 #if GRASPML_HAS_GP
       {"gp", "Gaussian-process object models from pose grids: fit, predict, eval (exact vs FITC), synth", register_gp},
 #endif
+#if GRASPML_HAS_PLAN
+      {"plan", "plan grasps under pose uncertainty: pose posterior, Algorithm 5.1, Table 5.1 bench", register_plan},
+#endif
 #if GRASPML_HAS_ACTION
       {"action", "embodiment-independent grasp actions: validate, translate and run an abstract state machine (thesis ch. 3)", register_action},
 #endif

@@ -25,6 +25,7 @@ void register_record(CLI::App& parent);
 void register_extract(CLI::App& parent);
 void register_show(CLI::App& parent);
 void register_gp(CLI::App& parent);
+void register_plan(CLI::App& parent);
 void register_eval(CLI::App& parent);
 void register_action(CLI::App& parent);
 
