@@ -27,6 +27,8 @@ void register_show(CLI::App& parent);
 void register_gp(CLI::App& parent);
 void register_plan(CLI::App& parent);
 void register_eval(CLI::App& parent);
+void register_continuous(CLI::App& parent);
+void register_stream(CLI::App& parent);
 void register_action(CLI::App& parent);
 
 }  // namespace graspml::app
