@@ -220,3 +220,44 @@ TEST(Sim3f, RecordsSevenJointsAndThreeDistalPads) {
   EXPECT_EQ(names, (std::vector<std::string>{"f1_proximal", "f1_distal", "thumb_proximal", "thumb_distal",
                                              "f3_proximal", "f3_distal"}));
 }
+
+TEST(SimPjg, SensorModelGainDriftAndSaturation) {
+  // Same physics, three sensor settings: the images scale with the gain and
+  // clip at full scale; noise off so the counts are exact roundings.
+  auto run_with = [](std::vector<std::string> sets, std::size_t index = 0) {
+    auto o = box_options();
+    sets.push_back("protocol.rotate_axes=[]");
+    sets.push_back("sensor.noise_relative=0");
+    sets.push_back("sensor.noise_counts=0");
+    o.sets = sets;
+    sim::SimDriver d(o);
+    auto r = d.run(index, centred(d, 8.0, 0.2, 0.8));
+    EXPECT_EQ(r.result.status, hw::GraspStatus::Recorded) << r.result.error;
+    return r;
+  };
+  auto base = run_with({});
+  auto half = run_with({"sensor.session_gain=0.5"});
+  auto sat = run_with({"sensor.full_scale_force=0.01"});
+  const auto& b = base.result.sequence.tactile[0];
+  const auto& h = half.result.sequence.tactile[0];
+  const auto& s = sat.result.sequence.tactile[0];
+  ASSERT_EQ(b.size(), h.size());
+  const double gain = 4095 / 2.9;
+  int loaded = 0;
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    EXPECT_NEAR(h[k], std::round(0.5 * (b[k])), 1.0) << k;  // b[k] is itself rounded
+    EXPECT_LE(s[k], 4095.f);
+    if (b[k] > 0) ++loaded;
+    if (b[k] >= 20) EXPECT_EQ(s[k], 4095.f) << k;  // >= 14 mN: saturates at 0.01 N full scale
+    if (b[k] == 0) EXPECT_EQ(s[k], 0.f) << k;
+    EXPECT_GE(s[k], b[k]) << k;
+  }
+  EXPECT_GT(loaded, 10);
+  // The last frame is the end-of-closing force image in counts.
+  const std::size_t n = 84, T = base.result.sequence.length();
+  for (std::size_t k = 0; k < n; ++k)
+    EXPECT_NEAR(b[(T - 1) * n + k], std::round(gain * base.force_image[0][k]), 0.51) << k;
+  // Drift: grasp i reads with sensitivity (1 - D * i / 1000).
+  auto drifted = run_with({"sensor.drift_per_1000=100"}, 3);
+  EXPECT_DOUBLE_EQ(drifted.result.sequence.extra["sensor_gain"].get<double>(), 0.7);
+}
