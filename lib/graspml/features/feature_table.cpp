@@ -362,4 +362,51 @@ json describe_feature_file(const std::string& path) {
   return j;
 }
 
+std::string format_feature_description(const json& d) {
+  auto num = [&](const json& j, const char* k) { return j.contains(k) ? j[k].dump() : std::string("?"); };
+  std::string out = "features.h5 (" + d.value("format", std::string(kFeatureFormatName)) + " v" +
+                    num(d, "format_version") + "): " + d.value("path", std::string()) + "\n";
+  out += "  hand: " + d.value("hand", std::string("?")) + "   samples: " + num(d, "samples") + " (from " +
+         num(d, "sequences") + " sequences)   features: " + num(d, "features") + "\n";
+  if (d.contains("labels"))
+    out += "  labels: " + num(d["labels"], "stable") + " stable, " + num(d["labels"], "unstable") + " unstable, " +
+           num(d["labels"], "unlabelled") + " unlabelled\n";
+  if (d.contains("representations")) {
+    out += "  columns:";
+    for (const auto& r : d["representations"])
+      out += " " + r.value("name", std::string("?")) + " " + num(r, "columns") + ",";
+    out.back() = '\n';
+  }
+  if (d.contains("spec") && d["spec"].is_object()) {
+    const json& s = d["spec"];
+    std::string samples = "?";
+    if (s.contains("samples") && s["samples"].is_object()) {
+      samples = s["samples"].value("mode", std::string("?"));
+      if (samples == "every") samples += ":" + num(s["samples"], "k");
+    }
+    std::string sensors = "all";
+    if (s.contains("sensors") && s["sensors"].is_array() && !s["sensors"].empty()) {
+      sensors.clear();
+      for (const auto& n : s["sensors"]) sensors += (sensors.empty() ? "" : ",") + n.get<std::string>();
+    }
+    out += "  samples: " + samples + "   joints: " + (s.value("joints", true) ? "yes" : "no") + "   sensors: " + sensors +
+           "\n";
+    bool pca = false;
+    if (s.contains("representations"))
+      for (const auto& r : s["representations"]) pca |= r == "pca";
+    if (pca && s.contains("pca")) {
+      const json& p = s["pca"];
+      out += "  pca (fitted per training fold by train/eval): " +
+             (p.value("variance", 0.0) > 0 ? "variance " + num(p, "variance") : num(p, "components") + " components") +
+             "\n";
+    }
+  }
+  if (d.contains("groups") && d["groups"].is_object()) {
+    out += "  groups (distinct values):";
+    for (auto it = d["groups"].begin(); it != d["groups"].end(); ++it) out += " " + it.key() + " " + it.value().dump() + ",";
+    out.back() = '\n';
+  }
+  return out;
+}
+
 }  // namespace graspml::features

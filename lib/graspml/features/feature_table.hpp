@@ -65,5 +65,8 @@ FeatureTable extract_features(const data::HandSpec& hand, const std::vector<data
 /// Summary of a features.h5 for `grasp-ml info`: format, version, hand, sample
 /// and feature counts, columns per representation, label counts, spec.
 nlohmann::json describe_feature_file(const std::string& path);
+/// Human-readable text of a describe_feature_file() description (for `info`
+/// without --json): counts, columns per representation, spec summary.
+std::string format_feature_description(const nlohmann::json& d);
 
 }  // namespace graspml::features

@@ -87,6 +87,10 @@ TEST(FeatureTable, DescribeCountsRepresentationsAndLabels) {
   EXPECT_EQ(j["labels"]["unstable"], 5);
   EXPECT_EQ(j["labels"]["stable"], 2);
   EXPECT_EQ(j["labels"]["unlabelled"], 3);
+  const std::string text = format_feature_description(j);
+  EXPECT_NE(text.find("samples: 10 (from 5 sequences)"), std::string::npos) << text;
+  EXPECT_NE(text.find("columns: moments 12, rowcol 15, joints 2"), std::string::npos) << text;
+  EXPECT_NE(text.find("samples: first_last   joints: yes   sensors: all"), std::string::npos) << text;
 }
 
 TEST(FeatureTable, RefusesNanAndInconsistentColumns) {
