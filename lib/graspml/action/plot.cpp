@@ -34,7 +34,7 @@ void write_force_plot(const RunReport& run, const std::string& path, const std::
     std::snprintf(buf, sizeof buf, "%.1f", v);
     cv::putText(img, buf, {8, py(v) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, black, 1, cv::LINE_AA);
     std::snprintf(buf, sizeof buf, "%.2f", t);
-    cv::putText(img, buf, {px(t) - 10, H - B + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.4, black, 1, cv::LINE_AA);
+    cv::putText(img, buf, {px(t) - (i == 5 ? 30 : 10), H - B + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.4, black, 1, cv::LINE_AA);
   }
   cv::putText(img, "time [s]", {W / 2 - 30, H - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
   cv::putText(img, "total tactile force [N]", {L, T - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
