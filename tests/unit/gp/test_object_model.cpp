@@ -152,7 +152,7 @@ TEST(GpObjectModel, RejectsOtherFormatsAndNewerVersions) {
 
 TEST(GpObjectModel, FrozenVersion1FileKeepsLoading) {
   // tests/fixtures/gp/object_model_v1.gpm and its predictions were written by
-  // scripts/bench/make_gp_fixture.sh (grasp-ml gp fit / gp predict) when format 1 was defined.
+  // tests/fixtures/gp/make_fixture.sh (grasp-ml gp fit / gp predict) when format 1 was defined.
   const std::string dir = std::string(GRASPML_FIXTURES) + "/gp/";
   const ObjectModel m = ObjectModel::load(dir + "object_model_v1.gpm");
   const NumericTable expect = read_csv_columns(dir + "object_model_v1_predictions.csv",
