@@ -11,6 +11,8 @@ RunReport run_csm(ConcreteStateMachine& csm, World& world, const RunOptions& opt
   int cur = csm.start;
   double t = 0, entered = 0;
   std::size_t step = 0;
+  bool fired_this_step = false;
+  const std::vector<CsmTransition> no_transitions;
   auto enter = [&](int s) {
     cur = s;
     entered = t;
@@ -54,7 +56,9 @@ RunReport run_csm(ConcreteStateMachine& csm, World& world, const RunOptions& opt
     }
     ConditionContext ctx{bus, st.controllers, t - entered};
     int next = -1;
-    for (const auto& tr : st.transitions) {
+    // At most one transition per control step: a cycle of conditions that all
+    // hold at once (a -> b -> a) then advances time instead of spinning.
+    for (const auto& tr : fired_this_step ? no_transitions : st.transitions) {
       bool all = !tr.conditions.empty();
       for (const auto& c : tr.conditions) all = all && c->holds(ctx);  // every condition must hold (3.3)
       if (all) {
@@ -67,8 +71,10 @@ RunReport run_csm(ConcreteStateMachine& csm, World& world, const RunOptions& opt
     }
     if (next >= 0) {
       enter(next);
+      fired_this_step = true;
       continue;  // the new state's controllers act from this same instant
     }
+    fired_this_step = false;
     record();  // one sample per step, in the state that acts during it
     std::vector<ControlOutput> outs;
     for (auto& c : st.controllers) outs.push_back(c->control(bus));

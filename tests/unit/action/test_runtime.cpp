@@ -194,3 +194,24 @@ TEST(Runtime, RunLogJson) {
   EXPECT_EQ(j["trace"]["sensors"]["finger_force_sum"][2], 1.0);
   EXPECT_EQ(j["trace"]["sensors"]["finger_force_sum"][0], 0.0);
 }
+
+TEST(Runtime, CycleOfTrueConditionsAdvancesTime) {
+  auto m = machine(R"(<state name="a" type="move"/><state name="b" type="move"/><state name="ok" type="success"/>
+  <transition origin="a" destination="b"><finger_contact/></transition>
+  <transition origin="b" destination="a"><finger_contact/></transition>
+  <transition origin="b" destination="ok"><grasp_stable/></transition>
+)");
+  ScriptFactory f;
+  auto csm = translate(m, f);
+  ScriptWorld w;
+  w.at = {{"finger_contact", 0.0}, {"grasp_stable", 1e9}};
+  RunOptions o;
+  o.dt = 0.1;
+  o.max_time = 0.5;
+  const auto r = run_csm(csm, w, o);
+  EXPECT_EQ(r.outcome, "time_limit");
+  ASSERT_EQ(r.visits.size(), 7u);  // one transition per step: t = 0, 0.1, ..., 0.5 and the last visit
+  EXPECT_EQ(r.visits[1].state, "b");
+  EXPECT_NEAR(r.visits[1].enter, 0.0, 1e-12);
+  EXPECT_NEAR(r.visits[2].enter, 0.1, 1e-12);
+}
