@@ -73,7 +73,8 @@ nlohmann::json load_spec(const std::string& path) {
     std::fclose(f);
     head.assign(buf, got);
   }
-  if (head.size() >= 4 && head.compare(0, 4, "\x89HDF") == 0) return read_feature_table(path).spec;
+  // The spec only: describe_feature_file does not load X.
+  if (head.size() >= 4 && head.compare(0, 4, "\x89HDF") == 0) return describe_feature_file(path)["spec"];
   return util::load_json_file(path);
 }
 

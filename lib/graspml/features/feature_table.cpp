@@ -297,7 +297,10 @@ void write_feature_table(const std::string& path, const FeatureTable& t) {
   out.commit();
 }
 
-FeatureTable read_feature_table(const std::string& path) {
+namespace {
+/// with_x = false leaves X empty (0 x F) but checks its shape: `info` does
+/// not need to load a large matrix.
+FeatureTable read_table(const std::string& path, bool with_x) {
   Reader r(path);
   r.check_format();
   FeatureTable t;
@@ -307,8 +310,8 @@ FeatureTable read_feature_table(const std::string& path) {
   Hid d = r.open("/X", dims);
   if (dims.size() != 2) throw DataError(where(r.file, "/X"), "expected a 2-D array (samples x features)");
   const std::size_t n = dims[0], f = dims[1];
-  t.X.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(f));
-  if (n && f && H5Dread(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, t.X.data()) < 0)
+  t.X.resize(with_x ? static_cast<Eigen::Index>(n) : 0, static_cast<Eigen::Index>(f));
+  if (with_x && n && f && H5Dread(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, t.X.data()) < 0)
     throw DataError(where(r.file, "/X"), "cannot read");
   t.feature_names = r.strings("/feature_names", f);
   t.label = r.numeric<std::int8_t>("/label", H5T_NATIVE_INT8, n);
@@ -320,6 +323,7 @@ FeatureTable read_feature_table(const std::string& path) {
     if (t.label[i] < -1 || t.label[i] > 1)
       throw DataError(where(r.file, "/label"), "row " + std::to_string(i) + ": label " + std::to_string(t.label[i]) +
                                                    " is not 1, 0 or -1");
+    if (!with_x) continue;
     for (std::size_t c = 0; c < f; ++c)
       if (!std::isfinite(t.X(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(c))))
         throw DataError(where(r.file, "/X"), "row " + std::to_string(i) + " column " + std::to_string(c) + " ('" +
@@ -327,17 +331,21 @@ FeatureTable read_feature_table(const std::string& path) {
   }
   return t;
 }
+}  // namespace
+
+FeatureTable read_feature_table(const std::string& path) { return read_table(path, true); }
 
 json describe_feature_file(const std::string& path) {
-  const FeatureTable t = read_feature_table(path);
+  const FeatureTable t = read_table(path, false);
+  const std::size_t samples = t.label.size();
   json j;
   j["kind"] = "features";
   j["path"] = path;
   j["format"] = kFeatureFormatName;
   j["format_version"] = kFeatureFormatVersion;
   j["hand"] = t.hand.name;
-  j["samples"] = t.rows();
-  j["features"] = t.cols();
+  j["samples"] = samples;
+  j["features"] = t.feature_names.size();
   // Columns per representation, in column order.
   json reps = json::array();
   for (const auto& n : t.feature_names) {
