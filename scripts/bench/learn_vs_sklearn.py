@@ -135,12 +135,15 @@ def main():
     ap.add_argument("--threads", type=int, default=1, help="grasp-ml threads (scikit-learn runs single-threaded)")
     ap.add_argument("--classifiers", default="svm,adaboost,knn,gmm")
     ap.add_argument("--samples", type=int, default=6400)
+    ap.add_argument("--dims", default="25,223", help="which data sets: 25 (moments+joints), 223 (raw+joints)")
     ap.add_argument("--json", help="write all numbers here")
     a = ap.parse_args()
     types = a.classifiers.split(",")
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for d, latent in ((25, 6), (223, 10)):
+            if str(d) not in a.dims.split(","):
+                continue
             X, y, folds = make_data(a.samples, d, latent, seed=d)
             path = os.path.join(tmp, f"data{d}.bin")
             write_bin(path, X, y, folds)
