@@ -1,6 +1,6 @@
 // Fuzz the abstract state machine reader of `grasp-ml action` (XML parse,
 // validation) and, for inputs that validate, the translation for both
-// platforms: any input must return normally or throw graspml::Error.
+// platforms and a short kinematic run: any input must return normally or throw graspml::Error.
 #include <string>
 
 #include "fuzz_common.hpp"
@@ -24,6 +24,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         auto csm = translate(m, *p.factory);
         (void)format_report(csm.report);
       }
+      // And a short run of the runtime in the kinematic world.
+      auto p = make_platform("kin:3f", config);
+      auto csm = translate(m, *p.factory);
+      KinWorld world(p.spec, m.object, KinWorldConfig::from_json(config["kin_world"], "kin_world"));
+      RunOptions ro;
+      ro.max_time = 0.5;
+      (void)run_csm(csm, world, ro).to_json(csm);
     }
   });
   return 0;

@@ -168,11 +168,13 @@ struct Parser {
     t.destination = n.attribute("destination").value();
     if (t.origin.empty()) issue(n, "<transition> needs an origin attribute");
     if (t.destination.empty()) issue(n, "<transition> needs a destination attribute");
+    bool unknown = false;
     for (auto c : n.children()) {
       if (c.type() != pugi::node_element) continue;
       auto k = condition_from_string(c.name());
       if (!k) {
         unknown_element(c, "condition", condition_names());
+        unknown = true;
         continue;
       }
       AsmCondition cond;
@@ -191,7 +193,7 @@ struct Parser {
       }
       t.conditions.push_back(cond);
     }
-    if (t.conditions.empty())
+    if (t.conditions.empty() && !unknown)  // an unknown condition was reported already
       issue(n, "transition " + t.origin + " -> " + t.destination +
                    " has no condition (Table 3.2: success, grasp_stable, grasp_lost, ...)");
     m.transitions.push_back(std::move(t));

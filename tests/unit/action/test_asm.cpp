@@ -106,12 +106,15 @@ TEST(Asm, CollectsEveryIssue) {
   std::vector<AsmIssue> issues;
   auto m = parse_asm(text, "x.xml", issues);
   validate_asm(m, issues);
-  ASSERT_EQ(issues.size(), 4u);  // unknown type, 2 unknown conditions, transition with no condition
+  ASSERT_EQ(issues.size(), 3u);  // unknown type, 2 unknown conditions (no extra "no condition")
   EXPECT_EQ(issues[0].line, 3);
   EXPECT_NE(issues[0].message.find("did you mean 'move'"), std::string::npos);
   EXPECT_EQ(issues[1].line, 5);
   EXPECT_EQ(issues[2].line, 5);
-  EXPECT_NE(issues[3].message.find("has no condition"), std::string::npos);
+  std::vector<AsmIssue> none;
+  auto m2 = parse_asm(std::string(kMinimal).replace(std::string(kMinimal).find("<success/>"), 10, ""), "y.xml", none);
+  ASSERT_EQ(none.size(), 1u);
+  EXPECT_NE(none[0].message.find("has no condition"), std::string::npos);
 }
 
 TEST(Asm, StructuralErrors) {
