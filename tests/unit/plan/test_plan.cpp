@@ -299,6 +299,35 @@ TEST(MetropolisUpdate, MatchesGridPosteriorOnTwoGrasps) {
   EXPECT_NEAR(sd[0], 0.292, 0.03);
 }
 
+TEST(MetropolisUpdate, TemperedResampleMoveMatchesGridPosteriorFromThePrior) {
+  // The default update (resample-move over 5 tempered stages) started from the
+  // prior, grasp by grasp, against the same grid reference: after grasp 1 the
+  // mirror mode θ0 > 0 holds 0.437 of the mass, after grasp 2 θ0 = −13.214 ± 1.432.
+  Analytic2dModel m({});
+  Eigen::VectorXd t1(2), t2(2);
+  t1 << 0.926, 1.405;
+  t2 << 1.303, 1.434;
+  std::vector<Observation> h{{Pose(0.04, -0.05, 0.3), t1}};
+  Prior prior;
+  MetropolisOptions opt;
+  opt.resample = true;
+  opt.stages = 5;
+  opt.iterations = 50;
+  util::Rng rng(59);
+  PoseMatrix O = sample_gaussian(4000, prior.mean, prior.sigma, rng);
+  metropolis_update(m, h, prior, O, opt, rng, 2);
+  double positive = 0;
+  for (Eigen::Index i = 0; i < O.rows(); ++i) positive += O(i, 2) > 0;
+  EXPECT_NEAR(positive / O.rows(), 0.437, 0.08);
+  h.push_back({Pose(0.06, -0.27, 12.7), t2});
+  metropolis_update(m, h, prior, O, opt, rng, 2);
+  const Pose mu = particle_mean(O), sd = particle_std(O);
+  EXPECT_NEAR(mu[2], -13.214, 0.4);
+  EXPECT_NEAR(sd[2], 1.432, 0.3);
+  EXPECT_NEAR(mu[1], -0.282, 0.02);
+  EXPECT_NEAR(sd[0], 0.292, 0.05);
+}
+
 // --- optimisers ----------------------------------------------------------------
 
 namespace {
