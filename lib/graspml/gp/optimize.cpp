@@ -78,6 +78,7 @@ std::string result_name(nlopt_result r) {
     case NLOPT_OUT_OF_MEMORY: return "out of memory";
     case NLOPT_ROUNDOFF_LIMITED: return "roundoff limited";
     case NLOPT_FORCED_STOP: return "forced stop (numerical failure)";
+    default: break;
   }
   return "unknown";
 }
