@@ -23,6 +23,11 @@ const std::vector<Verb>& verbs() {
       {"extract", "extract feature vectors (thesis 4.4) from grasps.h5 into features.h5", register_extract},
       {"show", "render the tactile images of one grasp sample as a PNG", register_show},
 #endif
+#if GRASPML_HAS_LEARN
+      {"train", "train a grasp-stability classifier (SVM, AdaBoost, k-NN, GMM) into a model bundle", register_train},
+      {"predict", "classify grasps with a model bundle: label and P(stable) per sequence", register_predict},
+      {"export", "export a model bundle for libsvm's svm-predict or as JSON", register_export},
+#endif
 #if GRASPML_HAS_EVAL
       {"eval", "cross-validate features x classifiers: thesis result matrices, knowledge experiments, shards", register_eval},
 #endif
