@@ -127,6 +127,15 @@ class IngestInputs(CliTest):
             s1 = jsonl_sequence(1, nested=True)["samples"][0]["tactile"]["left"]
             np.testing.assert_array_equal(f["samples/tactile/left"][3], np.array(s1, np.float32))
 
+    def test_same_input_gives_byte_identical_files(self):
+        src = write_csv(self.path("long.csv"), long_rows())
+        env = {"SOURCE_DATE_EPOCH": "1355314500"}
+        run("ingest", src, "--hand", "wrt102", "-o", self.path("a.h5"), env=env, check=0)
+        time.sleep(1.1)
+        run("ingest", src, "--hand", "wrt102", "-o", self.path("b.h5"), env=env, check=0)
+        self.assertEqual(open(self.path("a.h5"), "rb").read(), open(self.path("b.h5"), "rb").read())
+        self.assertEqual(self.info_json(self.path("a.h5"))["provenance"]["created"], "2012-12-12T12:15:00Z")
+
     def test_pipes_stdin_to_stdout(self):
         lines = "".join(json.dumps(jsonl_sequence(i)) + "\n" for i in range(2))
         p = subprocess.run(f"'{BIN}' ingest - --hand wrt102 -o - | '{BIN}' info - --json", shell=True,

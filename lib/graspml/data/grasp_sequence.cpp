@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 
 #include "graspml/data/dataset.hpp"
@@ -107,7 +108,10 @@ Provenance Provenance::from_json(const nlohmann::json& j) {
 }
 
 std::string iso8601_now() {
+  // $SOURCE_DATE_EPOCH (the reproducible-builds convention) fixes the time,
+  // so that the same inputs and seed give byte-identical files.
   std::time_t t = std::time(nullptr);
+  if (const char* e = std::getenv("SOURCE_DATE_EPOCH"); e && *e) t = static_cast<std::time_t>(std::strtoll(e, nullptr, 10));
   std::tm tm{};
   gmtime_r(&t, &tm);
   char buf[32];

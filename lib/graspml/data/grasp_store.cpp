@@ -338,6 +338,7 @@ struct H5GraspFile {
     // last committed metadata may still point to, which keeps every committed
     // sequence intact if the process dies mid-append (docs/data-format.md).
     H5Pset_file_space_strategy(fcpl, H5F_FSPACE_STRATEGY_NONE, 0, 1);
+    H5Pset_obj_track_times(fcpl, 0);  // root group: no timestamps either
     // With the default (earliest) format bounds this gives superblock v2,
     // which h5py and HDF5 1.8 read and which has no "file open for write"
     // flag that would lock a file after a killed writer.
@@ -350,10 +351,9 @@ struct H5GraspFile {
     h5::write_attr_int(file, "sequence_count", 0);
     h5::write_attr_string(file, "hand_spec", hand.to_json().dump());
     h5::write_attr_string(file, "provenance", prov.to_json().dump());
-    Handle gs(H5Gcreate2(file, "/samples", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    Handle gt(H5Gcreate2(file, "/samples/tactile", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    Handle gq(H5Gcreate2(file, "/sequences", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    if (!gs.valid() || !gt.valid() || !gq.valid()) throw IoError(display + ": cannot create groups");
+    h5::create_group(file, "/samples", display);
+    h5::create_group(file, "/samples/tactile", display);
+    h5::create_group(file, "/sequences", display);
     const int lvl = opt.deflate_level;
     h5::create_extendible(file, "/samples/time", H5T_IEEE_F64LE, {}, chunk_rows_for(8, opt), lvl, display);
     h5::create_extendible(file, "/samples/joints", H5T_IEEE_F32LE, {hand.joints.size()},

@@ -52,6 +52,14 @@ Handle vlen_string_type() {
   return Handle(t);
 }
 
+Handle create_group(hid_t loc, const std::string& name, const std::string& file) {
+  Handle gcpl(H5Pcreate(H5P_GROUP_CREATE));
+  H5Pset_obj_track_times(gcpl, 0);
+  hid_t g = H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT);
+  if (g < 0) throw IoError(file + ": cannot create group " + name);
+  return Handle(g);
+}
+
 bool exists(hid_t loc, const std::string& path) {
   // Check each component so that a missing group is not an HDF5 error.
   std::size_t pos = 0;
@@ -215,6 +223,8 @@ Handle create_extendible(hid_t loc, const std::string& name, hid_t type, const s
   }
   Handle space(H5Screate_simple(static_cast<int>(cur.size()), cur.data(), max.data()));
   Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+  // No object modification times: the same data give byte-identical files.
+  H5Pset_obj_track_times(dcpl, 0);
   H5Pset_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data());
   const bool vlen = H5Tis_variable_str(type) > 0;
   // Rows are always written before they are read, so skip fill values

@@ -56,6 +56,9 @@ Handle vlen_string_type();
 
 bool exists(hid_t loc, const std::string& path);
 
+/// Create a group without modification times (byte-identical output).
+Handle create_group(hid_t loc, const std::string& name, const std::string& file);
+
 // Scalar attributes on an object.
 void write_attr_string(hid_t obj, const std::string& name, const std::string& value);
 void write_attr_int(hid_t obj, const std::string& name, std::int64_t value);
