@@ -113,11 +113,11 @@ class ContinuousTest(CliTest):
         merged = self.path("both.h5")
         run("ingest", self.d1.replace(".h5", ".jsonl"), self.d2.replace(".h5", ".jsonl"), "--hand", "wrt102", "-o",
             merged, "-q", check=0)
-        r2 = json.loads(run("continuous", merged, "--train-session", "d1.jsonl", "--test-session", "d2.jsonl", "--json",
+        r2 = json.loads(run("continuous", merged, "--train-session", "d1", "--test-session", "d2", "--json",
                             check=0).stdout)
         self.assertEqual(r2["train_sequences"], 24)
         self.assertEqual(r2["test_sequences"], 20)
-        self.assertFails(["continuous", merged, "--train-session", "d1.jsonl", "--test-session", "nope"], 1,
+        self.assertFails(["continuous", merged, "--train-session", "d1", "--test-session", "nope"], 1,
                          r"no sequences in session 'nope'")
 
     def test_search_on_training_folds(self):
@@ -146,7 +146,7 @@ class ContinuousTest(CliTest):
             self.assertEqual(w, 900)
             self.assertEqual(h, 660)
         with open(model) as f:
-            self.assertTrue(f.read(60).startswith('{"format":"grasp-ml/model"'))
+            self.assertTrue(f.read(60).startswith('{"format": "grasp-ml/model"'))
         rows = open(csv).read().splitlines()
         self.assertEqual(rows[0], "sequence_id,truth,t,probability,label,mean,exponential")
         total = sum(40 + (i % 5) * 4 for i in range(24))

@@ -153,9 +153,7 @@ class StreamTest(CliTest):
         proc.stdin.write(text.encode())
         proc.stdin.close()
         time.sleep(2.0)  # the process keeps reading while nobody reads its output
-        out = proc.stdout.read().decode()
-        err = proc.stderr.read().decode()
-        proc.wait(60)
+        out, err = (b.decode() for b in proc.communicate(timeout=60))
         self.assertEqual(proc.returncode, 0, err)
         recs = parse_lines(out)
         dropped = sum(r["count"] for r in recs if r.get("event") == "dropped")
