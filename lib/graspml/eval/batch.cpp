@@ -255,6 +255,27 @@ View make_view(const Loaded& d, const std::string& rep) {
   return v;
 }
 
+// Why a (classifier, feature, unit) cell is not run, or "" (configs/eval.json "skip").
+std::string skip_reason(const json& cfg, const std::string& type, const View& v, const std::string& rep,
+                        std::size_t samples) {
+  if (!cfg.contains("skip") || !cfg["skip"].is_object() || !cfg["skip"].contains(type)) return "";
+  const json& r = cfg["skip"][type];
+  // Dimensions the classifier sees: PCA replaces the taxel columns by its components.
+  std::size_t dims = v.names.size();
+  if (rep == "pca" && v.spec.contains("pca") && v.spec["pca"].value("components", 0) > 0) {
+    std::size_t other = 0;
+    for (const auto& n : v.names) other += n.rfind("pca/", 0) != 0;
+    dims = other + v.spec["pca"]["components"].get<std::size_t>();
+  }
+  if (r.contains("max_dims") && dims > r["max_dims"].get<std::size_t>())
+    return type + " not run on " + std::to_string(dims) + " dimensions (skip." + type + ".max_dims = " +
+           r["max_dims"].dump() + ", as thesis 4.5.2)";
+  if (r.contains("min_samples") && samples < r["min_samples"].get<std::size_t>())
+    return type + " not run on " + std::to_string(samples) + " samples (skip." + type + ".min_samples = " +
+           r["min_samples"].dump() + ", as thesis 4.5.2)";
+  return "";
+}
+
 // ---------------------------------------------------------------- units
 
 struct Unit {
@@ -789,6 +810,14 @@ EvalReport run_eval(const EvalOptions& opt) {
         if (!v.present) {
           CellResult r;
           r.reason = d.name + " has no " + reps[f] + " columns";
+          res.cells[idx] = r;
+          continue;
+        }
+        // configs/eval.json "skip": combinations the thesis leaves out (4.5.2:
+        // GMM on raw taxels and on the small real data sets) are shown as "-".
+        if (const std::string why = skip_reason(cfg, type, v, reps[f], un.eval_rows.size()); !why.empty()) {
+          CellResult r;
+          r.reason = why;
           res.cells[idx] = r;
           continue;
         }
