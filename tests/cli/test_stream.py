@@ -152,6 +152,7 @@ class StreamTest(CliTest):
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env())
         proc.stdin.write(text.encode())
         proc.stdin.close()
+        proc.stdin = None  # communicate() must not flush it again
         time.sleep(2.0)  # the process keeps reading while nobody reads its output
         out, err = (b.decode() for b in proc.communicate(timeout=60))
         self.assertEqual(proc.returncode, 0, err)
