@@ -139,12 +139,14 @@ void BM_Paced1kHz(benchmark::State& st) {
   for (auto _ : st) {
     temporal::StreamProcessor p(s.bundle, exp_filter(), temporal::FilterInput::Label, [](std::string&&, bool) {});
     const auto t0 = std::chrono::steady_clock::now();
-    for (int rep = 0; rep < 5; ++rep)
+    for (int rep = 0; rep < 5; ++rep) {
       for (std::size_t i = 0; i < s.lines.size(); ++i) {
         std::this_thread::sleep_until(t0 + std::chrono::microseconds(1000 * (rep * s.lines.size() + i)));
         p.process_line(s.lines[i], i + 1);
         lat.push_back(p.last_timing().total);
       }
+      p.end("repeat");  // the next repetition is a new grasp (time restarts)
+    }
   }
   st.counters["samples"] = static_cast<double>(lat.size());
   st.counters["p50_us"] = pct(lat, 0.5);
