@@ -97,6 +97,86 @@ class KillPoints(CliTest):
         self.assertFalse([f for f in os.listdir(self.tmp) if ".tmp" in f and not f.startswith(".rec.h5.tmp")])
 
 
+def bridge_lines(seq):
+    """The grasp `seq` as JSON-Lines bridge messages (docs/bridge-protocol.md)."""
+    out = [json.dumps({"type": "begin", "id": seq["id"], "object": seq["object"]})]
+    for smp in seq["samples"]:
+        out.append(json.dumps({"type": "sample", "t": smp["time"], "tactile": smp["tactile"], "joints": smp["joints"]}))
+    out.append(json.dumps({"type": "end", "label": seq["label"]}))
+    return "\n".join(out) + "\n"
+
+
+class RecorderKillPoints(CliTest):
+    """The recorder itself (`grasp-ml record`: Recorder + driver + appender)
+    killed at seeded points: through the JSON-Lines bridge (the path real
+    hands take) and with the simulated parallel-jaw hand."""
+
+    def kill_loop(self, points, start_cmd, feed, settle):
+        rnd = random.Random(31)
+        out = self.path("rec.h5")
+        committed = []
+        for point in range(points):
+            cmd = start_cmd(out) + (["--append"] if os.path.exists(out) else [])
+            p = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                 text=True)
+            try:
+                feed(p, len(committed), rnd)
+            except BrokenPipeError:
+                self.fail(f"kill point {point}: recorder died early: {p.communicate()[1]}")
+            time.sleep(rnd.uniform(0.0, settle))
+            p.send_signal(signal.SIGKILL)
+            p.wait()
+            for pipe in (p.stdin, p.stderr):
+                try:
+                    pipe.close()
+                except (BrokenPipeError, ValueError):
+                    pass
+            if not os.path.exists(out):
+                continue
+            self.assertEqual(run("info", out).returncode, 0, f"kill point {point}")
+            with h5py.File(out, "r") as f:
+                k = int(f.attrs["sequence_count"])
+                ids = [x.decode() for x in f["sequences/id"][:k]]
+            self.assertEqual(ids[:len(committed)], committed, f"kill point {point}: earlier grasps changed")
+            committed = ids
+        return out, committed
+
+    def test_bridge_recorder_sigkill(self):
+        points = KILL_POINTS
+        seqs = [sequence(i) for i in range(points * 4 + 10)]
+
+        def feed(p, start, rnd):
+            p.stdin.write("".join(bridge_lines(s) for s in seqs[start:start + rnd.randint(1, 5)]))
+            p.stdin.flush()
+
+        out, committed = self.kill_loop(
+            points, lambda o: [BIN, "record", "--hand", "jsonl:-", "--bridge-hand", "wrt102", "-q", "-o", o],
+            feed, 0.4)
+        self.assertGreater(len(committed), 0)
+        check_intact(self, out, {int(s["id"][1:]): s for s in seqs})
+
+    def test_simulated_recorder_sigkill(self):
+        points = int(os.environ.get("GRASPML_SIM_KILL_POINTS", "12"))
+
+        def feed(p, start, rnd):
+            p.stdin.close()
+
+        out, committed = self.kill_loop(
+            points, lambda o: [BIN, "record", "--hand", "sim:pjg", "--object", "box", "--n", "400", "--seed", "3",
+                               "--threads", "1", "-q", "-o", o], feed, 2.5)
+        # Grasp i depends only on the seed and i, so a recording continued
+        # after each kill equals an uninterrupted one, grasp by grasp.
+        if committed:
+            ref = self.path("ref.h5")
+            run("record", "--hand", "sim:pjg", "--object", "box", "--n", str(len(committed)), "--seed", "3",
+                "--threads", "1", "-q", "-o", ref, check=0)
+            with h5py.File(out, "r") as a, h5py.File(ref, "r") as b:
+                n = len(committed)
+                self.assertEqual([x.decode() for x in a["sequences/id"][:n]], [x.decode() for x in b["sequences/id"][:n]])
+                na = int(a["sequences/offset"][n - 1] + a["sequences/length"][n - 1])
+                np.testing.assert_array_equal(a["samples/tactile/left"][:na], b["samples/tactile/left"][:na])
+
+
 def limit_file_size(nbytes):
     def pre():
         # Writes past the limit fail with EFBIG instead of killing the process.
