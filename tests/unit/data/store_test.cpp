@@ -151,3 +151,22 @@ TEST(GraspStore, RefusesOtherFormatsAndSchemas) {
   fs::resize_file(tmp / "cut.h5", size / 2);
   EXPECT_THROW(read_dataset(tmp / "cut.h5"), DataError);
 }
+
+TEST(GraspStore, FrozenSchemaV1FileKeepsLoading) {
+  // Written by grasp-ml 0.1.0 from tests/fuzz/corpus/fuzz_data_csv_ingest/long.csv
+  // (hand "fuzz": two 2x2 pads, one joint). Never regenerate it: it is the
+  // compatibility check for readers of schema 1.x.
+  GraspFileReader r(std::string(GRASPML_FIXTURES) + "/data/grasps_v1.h5");
+  EXPECT_EQ(r.hand().name, "fuzz");
+  ASSERT_EQ(r.sequence_count(), 2u);
+  EXPECT_EQ(r.sample_count(), 4u);
+  GraspSequence g2 = r.read_sequence(1);
+  EXPECT_EQ(g2.id, "g2");
+  EXPECT_EQ(g2.object, "cyl, big");
+  EXPECT_EQ(g2.label, Label::Unstable);
+  ASSERT_EQ(g2.length(), 2u);
+  EXPECT_EQ(g2.time[1], 0.5);
+  EXPECT_EQ(g2.tactile[0][4], 1000.0f);  // left_0 of the second sample: 1e3
+  EXPECT_EQ(g2.tactile[0][7], 4095.0f);
+  EXPECT_EQ(g2.joints[1], 59.0f);
+}
