@@ -14,7 +14,10 @@ static json objects_config() { return util::load_json_file(util::config_path("si
 
 std::vector<std::string> ObjectSpec::known() {
   std::vector<std::string> r;
-  for (auto& [k, v] : objects_config().items())
+  // Keep the config alive: a range-for over a member of a temporary dangles
+  // (found by AddressSanitizer).
+  const json config = objects_config();
+  for (auto& [k, v] : config.items())
     if (!k.starts_with("_")) r.push_back(k);
   return r;
 }

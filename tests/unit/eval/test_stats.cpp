@@ -43,15 +43,20 @@ TEST(AgrestiCoull, HandComputedExample) {
 }
 
 TEST(NormalQuantile, MatchesScipy) {
-  for (const auto& q : reference()["normal_quantile"])
-    EXPECT_NEAR(normal_quantile(q["p"]), q["z"].get<double>(), 1e-12 * std::max(1.0, std::abs(q["z"].get<double>())))
+  const auto ref = reference();  // a range-for over reference()[...] would dangle
+  // 1e-9 relative: near p = 1 the tail works with 1 - p, whose double
+  // representation already carries ~1e-16 / 1e-7 relative error (clang and
+  // gcc differ there by 1e-11).
+  for (const auto& q : ref["normal_quantile"])
+    EXPECT_NEAR(normal_quantile(q["p"]), q["z"].get<double>(), 1e-9 * std::max(1.0, std::abs(q["z"].get<double>())))
         << q.dump();
   EXPECT_THROW(normal_quantile(0.0), UsageError);
   EXPECT_THROW(normal_quantile(1.0), UsageError);
 }
 
 TEST(McNemar, MatchesScipyBinomtest) {
-  for (const auto& m : reference()["mcnemar_exact"])
+  const auto ref = reference();  // a range-for over reference()[...] would dangle
+  for (const auto& m : ref["mcnemar_exact"])
     EXPECT_NEAR(mcnemar_exact_p(m["b"], m["c"]), m["p"].get<double>(), 1e-10) << m.dump();
 }
 
