@@ -5,6 +5,11 @@
 # build-asan/findings/<target>/ and its path printed.
 #   scripts/fuzz.sh [seconds-per-target=30] [target ...]
 # Longer runs: scripts/fuzz.sh 3600 fuzz_data_grasps_h5
+# Runs are deterministic (-seed=1, at most GRASPML_FUZZ_RUNS inputs, default
+# 20000, from a fresh copy of the seed corpus), so CI repeats what a developer
+# ran. Targets in GRASPML_FUZZ_NONGATING report findings without failing the
+# run: the byte-level HDF5 targets, whose open findings are inside libhdf5
+# itself (docs/reliability.md).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$here/setup.sh"
@@ -25,20 +30,27 @@ for t in "${targets[@]}"; do
 done
 cmake --build "$dir" -j "$(nproc)" --target "${built[@]}" >&2
 fail=0
+nongating="${GRASPML_FUZZ_NONGATING-fuzz_data_grasps_h5 fuzz_features_table_h5}"
+runs="${GRASPML_FUZZ_RUNS:-20000}"
 for t in "${built[@]}"; do
   work="$dir/corpus/$t"; findings="$dir/findings/$t"
+  rm -rf "$work"
   mkdir -p "$work" "$findings"
   seeds="$root/tests/fuzz/corpus/$t"
   [ -d "$seeds" ] && cp -n "$seeds"/* "$work"/ 2>/dev/null || true
   echo "fuzz: $t for ${secs}s" >&2
   if ! ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1" \
        LSAN_OPTIONS="suppressions=$root/tests/sanitizer/lsan.supp:print_suppressions=0" \
-       "$dir/tests/fuzz/$t" -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 \
+       "$dir/tests/fuzz/$t" -seed=1 -runs="$runs" -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 \
        -artifact_prefix="$findings/" -print_final_stats=1 "$work" > "$dir/$t.log" 2>&1; then
     echo "fuzz: $t FAILED; see $dir/$t.log; reproducer(s):" >&2
     ls "$findings" >&2
     tail -40 "$dir/$t.log" >&2
-    fail=1
+    if [[ " $nongating " == *" $t "* ]]; then
+      echo "fuzz: $t is non-gating (known libhdf5 findings, docs/reliability.md)" >&2
+    else
+      fail=1
+    fi
   else
     grep -E "stat::number_of_executed_units|cov:" "$dir/$t.log" | tail -2 >&2 || true
   fi

@@ -378,7 +378,9 @@ nlohmann::json parse_model_file(const std::string& path) {
   const std::string text = util::read_text(path);
   try {
     return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number that overflows a double
+    // (found by fuzz_gp_object_model).
     throw FormatError(path, std::string("not a grasp-ml object model (JSON parse error: ") + e.what() + ")");
   }
 }

@@ -175,7 +175,7 @@ GraspResult JsonlDriver::record_grasp(std::size_t) {
       json j;
       try {
         j = json::parse(line);
-      } catch (const json::parse_error& e) {
+      } catch (const json::exception& e) {
         throw std::runtime_error(std::string("invalid JSON (") + e.what() + ")");
       }
       if (!j.is_object() || !j.contains("type") || !j["type"].is_string())
@@ -287,6 +287,12 @@ GraspResult JsonlDriver::record_grasp(std::size_t) {
       if (const auto* de = dynamic_cast<const DataError*>(&e)) msg = de->detail();
       if (opt_.stop_on_bad_line) throw DataError(where, msg);
       opt_.warn(where + ": " + msg + "; line skipped");
+    } catch (const json::exception& e) {
+      // A field of the wrong type ("id": null) or a number the parser cannot
+      // hold: a bad line like any other (found by fuzz_hw_bridge_lines).
+      ++bad_lines_;
+      if (opt_.stop_on_bad_line) throw DataError(where, std::string("bad field: ") + e.what());
+      opt_.warn(where + ": bad field (" + e.what() + "); line skipped");
     }
   }
   if (cur) opt_.warn(src + ": stream ended inside grasp '" + cur->id + "'; that grasp is discarded");

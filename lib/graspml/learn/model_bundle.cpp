@@ -116,6 +116,9 @@ ModelBundle load_model_bundle(const std::string& path) {
     throw FormatError(path, std::string(at_end ? "truncated model bundle: the file ends at byte " : "corrupt model bundle at byte ") +
                                 std::to_string(e.byte) + " of " + std::to_string(text.size()) +
                                 (at_end ? " before the JSON document is complete" : ""));
+  } catch (const nlohmann::json::exception& e) {
+    // e.g. a number that overflows a double (out_of_range from the parser)
+    throw FormatError(path, std::string("corrupt model bundle (") + e.what() + ")");
   }
   if (!j.is_object() || !j.contains("format"))
     throw FormatError(path, "not a grasp-ml model bundle (no \"format\" member)");

@@ -166,9 +166,11 @@ Preprocessor Preprocessor::from_json(const nlohmann::json& j, const std::string&
     p.method_ = require(j, "methods", where).get<std::vector<std::string>>();
     p.pca_cols_ = require(j, "pca_columns", where).get<std::vector<int>>();
     p.pca_method_ = require(j, "pca_method", where).get<std::string>();
-    if (!j["standardizer"].is_null()) p.std_ = features::Standardizer::from_json(j["standardizer"]);
-    if (!j["minmax"].is_null()) p.minmax_ = features::MinMaxScaler::from_json(j["minmax"]);
-    if (!j["pca"].is_null()) p.pca_ = features::Pca::from_json(j["pca"]);
+    // contains() first: operator[] on a missing key of a const json is undefined
+    // behaviour (found by fuzz_learn_model_bundle).
+    if (j.contains("standardizer") && !j["standardizer"].is_null()) p.std_ = features::Standardizer::from_json(j["standardizer"]);
+    if (j.contains("minmax") && !j["minmax"].is_null()) p.minmax_ = features::MinMaxScaler::from_json(j["minmax"]);
+    if (j.contains("pca") && !j["pca"].is_null()) p.pca_ = features::Pca::from_json(j["pca"]);
     if (j.contains("pca_standardizer") && !j["pca_standardizer"].is_null())
       p.pca_std_ = features::Standardizer::from_json(j["pca_standardizer"]);
     if (j.contains("pca_minmax") && !j["pca_minmax"].is_null())

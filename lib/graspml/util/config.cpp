@@ -45,6 +45,10 @@ nlohmann::json parse_json_text(const std::string& text, const std::string& where
     auto pos = msg.find("parse error");
     throw DataError(where + ":" + std::to_string(line),
                     "invalid JSON (" + (pos == std::string::npos ? msg : msg.substr(pos)) + ")");
+  } catch (const nlohmann::json::exception& e) {
+    // The parser also throws out_of_range, e.g. for a number that overflows
+    // a double (found by fuzz_gp_object_model).
+    throw DataError(where, std::string("invalid JSON (") + e.what() + ")");
   }
 }
 
