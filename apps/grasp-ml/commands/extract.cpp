@@ -3,6 +3,7 @@
 #include <iostream>
 #include <memory>
 
+#include "graspml/util/strings.hpp"
 #include "commands/commands.hpp"
 #include "graspml/features/extract_file.hpp"
 #include "graspml/features/per_feature_rate.hpp"
@@ -30,19 +31,7 @@ struct ExtractOptions {
   bool quiet = false;
 };
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::string item;
-  for (std::size_t i = 0; i <= s.size(); ++i) {
-    if (i == s.size() || s[i] == ',') {
-      if (!item.empty()) out.push_back(item);
-      item.clear();
-    } else if (s[i] != ' ') {
-      item += s[i];
-    }
-  }
-  return out;
-}
+std::vector<std::string> split_list(const std::string& s) { return graspml::util::split_list(s); }
 
 void require_folder(const std::string& path, const char* what) {
   if (path.empty() || path == "-") return;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "graspml/util/strings.hpp"
 #include "commands/commands.hpp"
 #include "graspml/gp/evaluate.hpp"
 #include "graspml/gp/grid_io.hpp"
@@ -16,19 +17,7 @@
 namespace graspml::app {
 namespace {
 
-std::vector<std::string> split_commas(const std::string& s) {
-  std::vector<std::string> out;
-  std::string item;
-  for (std::size_t i = 0; i <= s.size(); ++i) {
-    if (i == s.size() || s[i] == ',') {
-      if (!item.empty()) out.push_back(item);
-      item.clear();
-    } else if (s[i] != ' ') {
-      item += s[i];
-    }
-  }
-  return out;
-}
+std::vector<std::string> split_commas(const std::string& s) { return util::split_list(s); }
 
 void require_folder(const std::string& path) {
   if (path.empty() || path == "-") return;

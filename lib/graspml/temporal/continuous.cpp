@@ -1,3 +1,4 @@
+#include "graspml/util/strings.hpp"
 #include "graspml/temporal/continuous.hpp"
 
 #include <algorithm>
@@ -221,19 +222,7 @@ SearchResult search_filter(const std::vector<SequenceOutputs>& outputs, const Fi
 
 namespace {
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::string item;
-  for (std::size_t i = 0; i <= s.size(); ++i) {
-    if (i == s.size() || s[i] == ',') {
-      if (!item.empty()) out.push_back(item);
-      item.clear();
-    } else if (s[i] != ' ') {
-      item += s[i];
-    }
-  }
-  return out;
-}
+std::vector<std::string> split_list(const std::string& s) { return util::split_list(s); }
 
 bool is_classifier_key(const std::string& set) {
   const auto dot = set.find('.');
