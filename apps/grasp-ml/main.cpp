@@ -38,7 +38,6 @@ const std::vector<Verb>& verbs() {
       {"plan", "plan grasps under pose uncertainty: pose posterior, Algorithm 5.1, Table 5.1 bench", register_plan},
 #endif
 #if GRASPML_HAS_TEMPORAL
-      {"continuous", "continuous grasp stability: per-sample classification, filters, early decisions (Tables 4.11-4.16)", register_continuous},
       {"stream", "classify grasp samples in real time (JSON Lines on stdin or loopback TCP) with filters and early decisions", register_stream},
 #endif
 #if GRASPML_HAS_ACTION

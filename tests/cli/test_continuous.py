@@ -1,4 +1,4 @@
-"""grasp-ml continuous (to become eval --continuous): thesis 4.5.4 tables,
+"""grasp-ml eval --continuous: thesis 4.5.4 tables,
 cross-data-set validation, the filter search, plots, model for the stream.
 
 Data: WRT-102-like grasps (two 14x6 pads, one joint) written as JSON Lines
@@ -77,7 +77,7 @@ class ContinuousTest(CliTest):
         shutil.rmtree(cls.shared, ignore_errors=True)
 
     def test_cross_validation_tables(self):
-        p = run("continuous", self.d1, "--json", "-k", "4", "--threads", "2", check=0)
+        p = run("eval", "--continuous", self.d1, "--json", "-k", "4", "--threads", "2", check=0)
         r = json.loads(p.stdout)
         self.assertEqual(r["protocol"], "cross-validation")
         self.assertEqual(r["test_sequences"], 24)
@@ -98,30 +98,30 @@ class ContinuousTest(CliTest):
         self.assertEqual(r["parts"][0]["mean"]["window"], 25)
         self.assertAlmostEqual(r["parts"][0]["exponential"]["alpha"], 0.056)
         # Markdown output names the thesis tables.
-        md = run("continuous", self.d1, "-k", "4", check=0).stdout
+        md = run("eval", "--continuous", self.d1, "-k", "4", check=0).stdout
         for t in ("Table 4.11", "Table 4.12", "Table 4.13", "Table 4.14", "Table 4.15"):
             self.assertIn(t, md)
         # The same seed gives the same result.
-        self.assertEqual(json.loads(run("continuous", self.d1, "--json", "-k", "4", "--threads", "1", check=0).stdout)["methods"],
+        self.assertEqual(json.loads(run("eval", "--continuous", self.d1, "--json", "-k", "4", "--threads", "1", check=0).stdout)["methods"],
                          r["methods"])
 
     def test_validation_on_another_data_set_and_session(self):
-        r = json.loads(run("continuous", self.d1, "--validate", self.d2, "--json", check=0).stdout)
+        r = json.loads(run("eval", "--continuous", self.d1, "--test", self.d2, "--json", check=0).stdout)
         self.assertEqual(r["protocol"], "validation")
         self.assertEqual(r["train_sequences"], 24)
         self.assertEqual(r["test_sequences"], 20)
         merged = self.path("both.h5")
         run("ingest", self.d1.replace(".h5", ".jsonl"), self.d2.replace(".h5", ".jsonl"), "--hand", "wrt102", "-o",
             merged, "-q", check=0)
-        r2 = json.loads(run("continuous", merged, "--train-session", "d1", "--test-session", "d2", "--json",
+        r2 = json.loads(run("eval", "--continuous", merged, "--train-sessions", "d1", "--test-sessions", "d2", "--json",
                             check=0).stdout)
         self.assertEqual(r2["train_sequences"], 24)
         self.assertEqual(r2["test_sequences"], 20)
-        self.assertFails(["continuous", merged, "--train-session", "d1", "--test-session", "nope"], 1,
+        self.assertFails(["eval", "--continuous", merged, "--train-sessions", "d1", "--test-sessions", "nope"], 1,
                          r"no sequences in session 'nope'")
 
     def test_search_on_training_folds(self):
-        r = json.loads(run("continuous", self.d1, "--search", "-k", "3", "--json",
+        r = json.loads(run("eval", "--continuous", self.d1, "--search", "-k", "3", "--json",
                            "--set", "evaluation.search.window=[5,15]", "--set", "evaluation.search.alpha=[0.05,0.2]",
                            "--set", "evaluation.search.threshold=[0.5,0.8]", "--set", "evaluation.search.inner_folds=2",
                            check=0).stdout)
@@ -138,7 +138,7 @@ class ContinuousTest(CliTest):
         os.mkdir(plots)
         model = self.path("m.gmb")
         csv = self.path("samples.csv")
-        r = json.loads(run("continuous", self.d1, "-k", "3", "--json", "--plots", plots, "--plot-sequences", "s1-g0,s1-g1",
+        r = json.loads(run("eval", "--continuous", self.d1, "-k", "3", "--json", "--plots", plots, "--plot-sequences", "s1-g0,s1-g1",
                            "--save-model", model, "--per-sample", csv, check=0).stdout)
         self.assertEqual(len(r["plots"]), 2)
         for p in r["plots"]:
@@ -151,20 +151,33 @@ class ContinuousTest(CliTest):
         self.assertEqual(rows[0], "sequence_id,truth,t,probability,label,mean,exponential")
         total = sum(40 + (i % 5) * 4 for i in range(24))
         self.assertEqual(len(rows) - 1, total)
-        self.assertFails(["continuous", self.d1, "--plots", plots, "--plot-sequences", "nope"], 1,
+        self.assertFails(["eval", "--continuous", self.d1, "--plots", plots, "--plot-sequences", "nope"], 1,
                          r"no test sequence with id 'nope'")
         self.assertNoLeftovers()
 
     def test_bad_input(self):
-        self.assertFails(["continuous", self.d1, "--set", "filters.mean.window=0"], 2, r"window must be >= 1")
-        self.assertFails(["continuous", self.d1, "--set", "filters.median.w=3"], 2, r"median")
-        self.assertFails(["continuous", self.d1, "-k", "1"], 2, r"at least 2")
-        self.assertFails(["continuous", self.d1, "-k", "99"], 2, r"more than the 24 labelled sequences")
-        self.assertFails(["continuous", self.d1, "--train-session", "s1"], 2, r"go together")
-        self.assertFails(["continuous", self.d1, "-c", "forest"], 2, r"forest")
-        self.assertFails(["continuous", self.path("missing.h5")], 1, r"missing\.h5")
-        self.assertFails(["continuous", self.d1, "--save-model", self.path("no/dir/m.gmb")], 1, r"does not exist")
+        self.assertFails(["eval", "--continuous", self.d1, "--set", "filters.mean.window=0"], 2, r"window must be >= 1")
+        self.assertFails(["eval", "--continuous", self.d1, "--set", "filters.median.w=3"], 2, r"median")
+        self.assertFails(["eval", "--continuous", self.d1, "-k", "1"], 2, r"-k|folds")
+        self.assertFails(["eval", "--continuous", self.d1, "-k", "99"], 2, r"more than the 24 labelled sequences")
+        self.assertFails(["eval", "--continuous", self.d1, "--train-sessions", "s1"], 2, r"go together")
+        self.assertFails(["eval", "--continuous", self.d1, "-c", "forest"], 2, r"forest")
+        self.assertFails(["eval", "--continuous", self.path("missing.h5")], 1, r"missing\.h5")
+        self.assertFails(["eval", "--continuous", self.d1, "--save-model", self.path("no/dir/m.gmb")], 1, r"does not exist")
+        # The grid-only and continuous-only options are refused in the other mode, by name.
+        self.assertFails(["eval", "--continuous", self.d1, "--protocol", "loo"], 2, r"--protocol does not apply to eval --continuous")
+        self.assertFails(["eval", self.d1, "--search"], 2, r"--search needs --continuous")
+        self.assertFails(["eval", "--continuous", self.d1, self.d2], 2, r"exactly one grasps\.h5")
+        self.assertFails(["eval", "--continuous", self.d1, "-c", "svm,knn"], 2, r"one classifier at a time")
         self.assertNoLeftovers()
+
+    def test_output_folder(self):
+        out = self.path("out")
+        run("eval", "--continuous", self.d1, "-k", "3", "-o", out, "--plot-sequences", "s1-g0", "-q", check=0)
+        r = json.load(open(os.path.join(out, "continuous.json")))
+        self.assertEqual(len(r["plots"]), 1)
+        self.assertTrue(os.path.isfile(os.path.join(out, "plots", os.path.basename(r["plots"][0]))))
+        self.assertIn("Table 4.13", open(os.path.join(out, "continuous.md")).read())
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ class StreamTest(CliTest):
         cls.jsonl = make_grasps(8, seed=3, session="s1")
         cls.h5 = ingest(holder, "d", cls.jsonl, "s1")
         cls.model = os.path.join(cls.shared, "m.gmb")
-        run("continuous", cls.h5, "-k", "2", "--save-model", cls.model, check=0)
+        run("eval", "--continuous", cls.h5, "-k", "2", "--save-model", cls.model, check=0)
         # Sample lines only (strip metadata the stream does not need), grouped by sequence.
         cls.samples = {}
         for l in cls.jsonl.splitlines():

@@ -5,9 +5,11 @@
 #include <tuple>
 
 #include "commands/commands.hpp"
+#include "commands/eval_continuous.hpp"
 #include "graspml/eval/batch.hpp"
 #include "graspml/eval/results.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/strings.hpp"
 
 namespace graspml::app {
 namespace {
@@ -21,26 +23,14 @@ struct EvalCliOptions {
   bool seed_given = false;
   std::size_t max_samples = 0;
   bool json = false, quiet = false, print_config = false, plan = false;
+  bool continuous = false;
+  ContinuousEvalArgs cont;  ///< the --continuous-only options
 };
 
 struct MergeCliOptions {
   eval::MergeOptions o;
   bool json = false, quiet = false;
 };
-
-std::vector<std::string> split_commas(const std::string& s) {
-  std::vector<std::string> out;
-  std::string item;
-  for (std::size_t i = 0; i <= s.size(); ++i) {
-    if (i == s.size() || s[i] == ',') {
-      if (!item.empty()) out.push_back(item);
-      item.clear();
-    } else {
-      item += s[i];
-    }
-  }
-  return out;
-}
 
 void print_report(const eval::EvalReport& r, bool json, bool quiet, bool shard) {
   if (json) {
@@ -62,12 +52,38 @@ void print_report(const eval::EvalReport& r, bool json, bool quiet, bool shard) 
   }
 }
 
+// eval --continuous (thesis 4.5.4) shares the data, feature, classifier,
+// fold, seed, --set, --threads, --test and -o options with the grid; the
+// grid-only options make no sense there and are refused by name.
+void run_continuous_cli(EvalCliOptions& c, const std::vector<const CLI::Option*>& grid_only) {
+  for (const CLI::Option* opt : grid_only)
+    if (opt->count() > 0) throw UsageError(opt->get_name() + " does not apply to eval --continuous");
+  ContinuousEvalArgs a = c.cont;
+  a.data = c.positional;
+  a.data.insert(a.data.end(), c.o.data.begin(), c.o.data.end());
+  a.test = c.o.test_data;
+  a.classifiers = c.o.classifiers;
+  a.features = c.o.features;
+  a.sets = c.o.sets;
+  a.folds = c.folds;
+  if (c.seed_given) a.seed = c.seed;
+  a.threads = c.o.threads;
+  a.json = c.json;
+  a.quiet = c.quiet;
+  a.output = c.o.output;
+#if GRASPML_HAS_TEMPORAL
+  run_eval_continuous(a);
+#else
+  throw UsageError("eval --continuous needs the temporal module, which this build leaves out");
+#endif
+}
+
 void run_eval_cli(EvalCliOptions& c) {
   eval::EvalOptions& o = c.o;
   o.data.insert(o.data.begin(), c.positional.begin(), c.positional.end());
-  if (!c.names.empty()) o.names = split_commas(c.names);
+  if (!c.names.empty()) o.names = util::split_list(c.names);
   if (!c.sizes.empty())
-    for (const auto& s : split_commas(c.sizes)) {
+    for (const auto& s : util::split_list(c.sizes)) {
       try {
         std::size_t p = 0;
         const long long v = std::stoll(s, &p);
@@ -115,6 +131,13 @@ void register_eval(CLI::App& parent) {
       "  grasp-ml eval obj.h5 --protocol curve --sizes 50,100,150,200 -f moments -c adaboost  (Table 4.6)\n"
       "  grasp-ml eval sim.h5 --protocol hierarchy --level root --level object_class --level object_class,strategy\n"
       "  grasp-ml eval --data D*.h5 --shard 3/8 -o out/ && grasp-ml eval merge out/shard-*.json -o final/\n"
+      "Continuous stability (thesis 4.5.4; defaults in configs/temporal.json):\n"
+      "  grasp-ml eval --continuous grasps.h5 -o out/                          (10-fold CV, Tables 4.11-4.15)\n"
+      "  grasp-ml eval --continuous grasps.h5 --search --json                  ((w, thr), (alpha, thr) on training folds)\n"
+      "  grasp-ml eval --continuous d1.h5 --test d2.h5                         (train on D1, test on D2: Table 4.16)\n"
+      "  grasp-ml eval --continuous all.h5 --train-sessions s1 --test-sessions s2\n"
+      "  grasp-ml eval --continuous grasps.h5 -o out/ --plot-sequences g3,g7   (Figs 4.6-4.7 in out/plots/)\n"
+      "  grasp-ml eval --continuous grasps.h5 --save-model model.gmb           (then: grasp-ml stream --model model.gmb)\n"
       "Inputs are features.h5 or grasps.h5 (features extracted with configs/features.json + --set features.*).\n"
       "Outputs in -o FOLDER: matrix.md/.csv, summary.md (Table 4.3), confusion.md, results.json, cache/,\n"
       "histograms/*.png with --histograms. Defaults: configs/eval.json; docs/eval.md explains the rules.");
@@ -146,6 +169,23 @@ void register_eval(CLI::App& parent) {
   cmd->add_flag("--plan", c->plan, "print the evaluation units and fold sizes and exit");
   cmd->add_flag("-q,--quiet", c->quiet, "print nothing on success");
 
+  const std::string cont = "Continuous stability (thesis 4.3, 4.5.4)";
+  cmd->add_flag("--continuous", c->continuous, "run the continuous protocol (Tables 4.11-4.16) instead of the grid")->group(cont);
+  cmd->add_option("--train-sessions", c->cont.train_sessions, "cross-session validation: train on this session of the input")->group(cont);
+  cmd->add_option("--test-sessions", c->cont.test_sessions, "... and test on this one (Table 4.16)")->group(cont);
+  cmd->add_flag("--search", c->cont.search, "search (w, thr) and (alpha, thr) on the training folds only")->group(cont);
+  cmd->add_option("--plots", c->cont.plots_dir, "write Figs 4.6-4.7 style PNGs into this folder (default with -o: OUTPUT/plots)")->group(cont);
+  cmd->add_option("--plot-sequences", c->cont.plot_sequences, "comma-separated sequence ids to plot (default: one stable, one unstable)")->group(cont);
+  cmd->add_option("--per-sample", c->cont.per_sample, "CSV of every test sample's output and filter values")->group(cont);
+  cmd->add_option("--save-model", c->cont.save_model, "also train on all training data and write a .gmb for grasp-ml stream")->group(cont);
+  std::vector<const CLI::Option*> continuous_only;
+  for (const auto* name : {"--train-sessions", "--test-sessions", "--search", "--plots", "--plot-sequences", "--per-sample", "--save-model"})
+    continuous_only.push_back(cmd->get_option(name));
+  std::vector<const CLI::Option*> grid_only;
+  for (const auto* name : {"--names", "--protocol", "--group", "--train-on", "--sizes", "--level", "--where", "--max-samples",
+                           "--significance", "--cache", "--no-cache", "--shard", "--histograms", "--print-config", "--plan"})
+    grid_only.push_back(cmd->get_option(name));
+
   auto m = std::make_shared<MergeCliOptions>();
   auto* merge = cmd->add_subcommand("merge", "Join shard files of one eval run into its tables");
   merge->footer("Example:\n  grasp-ml eval merge out/shard-*.json -o final/");
@@ -156,8 +196,11 @@ void register_eval(CLI::App& parent) {
   merge->add_flag("-q,--quiet", m->quiet, "print nothing on success");
   merge->callback([m] { print_report(eval::run_eval_merge(m->o), m->json, m->quiet, false); });
 
-  cmd->callback([c, cmd] {
+  cmd->callback([c, cmd, continuous_only, grid_only] {
     if (cmd->got_subcommand("merge")) return;
+    if (c->continuous) return run_continuous_cli(*c, grid_only);
+    for (const CLI::Option* opt : continuous_only)
+      if (opt->count() > 0) throw UsageError(opt->get_name() + " needs --continuous");
     run_eval_cli(*c);
   });
 }

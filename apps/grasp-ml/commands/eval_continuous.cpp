@@ -1,80 +1,68 @@
-// grasp-ml continuous: the continuous-stability evaluation of thesis 4.5.4
-// (Tables 4.11-4.16, Figs 4.6-4.7). Meant to become `grasp-ml eval --continuous`
-// once the eval verb exists; the logic is temporal::run_continuous.
-#include <cstdint>
-#include <iostream>
-#include <memory>
+// grasp-ml eval --continuous: option checks and printing; the protocol is
+// temporal::run_continuous (thesis 4.3, 4.5.4).
+#include "commands/eval_continuous.hpp"
 
-#include "commands/commands.hpp"
+#include <filesystem>
+#include <iostream>
+
 #include "graspml/temporal/continuous.hpp"
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/strings.hpp"
 
 namespace graspml::app {
-namespace {
 
-struct ContinuousCmdOptions {
+void run_eval_continuous(const ContinuousEvalArgs& a) {
   temporal::ContinuousOptions c;
-  std::string output;
-  std::string plot_ids;
-  std::uint64_t seed = 0;
-  bool json = false;
-};
+  if (a.data.size() != 1)
+    throw UsageError("eval --continuous takes exactly one grasps.h5 to train on (got " + std::to_string(a.data.size()) +
+                     "); test files go in --test");
+  c.input = a.data.front();
+  if (a.test.size() > 1) throw UsageError("eval --continuous takes at most one --test file");
+  if (!a.test.empty()) c.validate = a.test.front();
+  const auto train_s = util::split_list(a.train_sessions), test_s = util::split_list(a.test_sessions);
+  if (train_s.size() > 1 || test_s.size() > 1)
+    throw UsageError("eval --continuous: --train-sessions and --test-sessions take one session each");
+  if (!train_s.empty()) c.train_session = train_s.front();
+  if (!test_s.empty()) c.test_session = test_s.front();
+  const auto clfs = util::split_list(a.classifiers);
+  if (clfs.size() > 1 || a.classifiers == "all")
+    throw UsageError("eval --continuous evaluates one classifier at a time (-c svm); got '" + a.classifiers + "'");
+  if (!clfs.empty()) c.classifier = clfs.front();
+  c.features = a.features;
+  c.sets = a.sets;
+  c.folds = a.folds;
+  c.seed = a.seed;
+  c.threads = a.threads;
+  c.search = a.search;
+  c.per_sample_csv = a.per_sample;
+  c.save_model = a.save_model;
+  c.plot_ids = util::split_list(a.plot_sequences);
+  c.plots_dir = a.plots_dir;
+  if (c.plots_dir.empty() && !a.output.empty() && !c.plot_ids.empty())
+    c.plots_dir = (std::filesystem::path(a.output) / "plots").string();
+  if (!c.plot_ids.empty() && c.plots_dir.empty()) throw UsageError("--plot-sequences needs --plots DIR or -o DIR");
 
-void run_continuous_cmd(ContinuousCmdOptions o, bool seed_given) {
-  if (seed_given) o.c.seed = o.seed;
-  std::string item;
-  for (std::size_t i = 0; i <= o.plot_ids.size(); ++i) {
-    if (i == o.plot_ids.size() || o.plot_ids[i] == ',') {
-      if (!item.empty()) o.c.plot_ids.push_back(item);
-      item.clear();
-    } else {
-      item += o.plot_ids[i];
-    }
+  // The output folder is created before the run so that a wrong path fails
+  // before any work; the files in it are each written atomically at the end.
+  if (!a.output.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(a.output, ec);
+    if (ec || !std::filesystem::is_directory(a.output))
+      throw IoError(a.output + ": cannot create the output folder (" + ec.message() + ")");
+    if (c.plots_dir == (std::filesystem::path(a.output) / "plots").string())
+      std::filesystem::create_directories(c.plots_dir, ec);
   }
-  if (!o.plot_ids.empty() && o.c.plots_dir.empty()) throw UsageError("--plot-sequences needs --plots DIR");
-  const temporal::ContinuousReport rep = temporal::run_continuous(o.c);
-  if (!o.output.empty()) util::write_text_atomic(o.output, rep.json.dump(2) + "\n");
-  if (o.json)
+  const temporal::ContinuousReport rep = temporal::run_continuous(c);
+  if (!a.output.empty()) {
+    const std::filesystem::path out(a.output);
+    util::write_text_atomic((out / "continuous.json").string(), rep.json.dump(2) + "\n");
+    util::write_text_atomic((out / "continuous.md").string(), rep.markdown);
+  }
+  if (a.json)
     std::cout << rep.json.dump(2) << "\n";
-  else
+  else if (!a.quiet)
     std::cout << rep.markdown;
-}
-
-}  // namespace
-
-void register_continuous(CLI::App& parent) {
-  auto o = std::make_shared<ContinuousCmdOptions>();
-  auto* c = parent.add_subcommand("continuous",
-                                  "Continuous grasp stability: per-sample classification, filters, early decisions (thesis 4.5.4)");
-  c->footer(
-      "Examples:\n"
-      "  grasp-ml continuous grasps.h5                                   (10-fold CV, Tables 4.11-4.15)\n"
-      "  grasp-ml continuous grasps.h5 --search --json -o results.json   ((w, thr), (alpha, thr) on training folds)\n"
-      "  grasp-ml continuous d1.h5 --validate d2.h5                      (train on D1, test on D2: Table 4.16)\n"
-      "  grasp-ml continuous grasps.h5 --train-session s1 --test-session s2\n"
-      "  grasp-ml continuous grasps.h5 --plots plots/ --plot-sequences g3,g7   (Figs 4.6-4.7)\n"
-      "  grasp-ml continuous grasps.h5 --save-model model.gmb             (then: grasp-ml stream --model model.gmb)\n"
-      "Training per thesis 4.3: first sample of each grasp labelled unstable, last sample by outcome.\n"
-      "Defaults: configs/temporal.json; classifier parameters: configs/classifiers.json (--set svm.C=1).");
-  c->add_option("input", o->c.input, "grasps.h5 (training data; test data too under cross-validation)")->required();
-  c->add_option("--validate", o->c.validate, "grasps.h5 to test on after training on all of the input");
-  c->add_option("--train-session", o->c.train_session, "cross-session validation: train on this session of the input");
-  c->add_option("--test-session", o->c.test_session, "... and test on this one");
-  c->add_option("-c,--classifier", o->c.classifier, "svm, adaboost, knn or gmm (default: evaluation.classifier)");
-  c->add_option("-f,--features", o->c.features, "representations, e.g. moments,rowcol, or a spec .json");
-  c->add_option("-k,--folds", o->c.folds, "cross-validation folds over sequences (default: evaluation.folds)");
-  auto* seed = c->add_option("--seed", o->seed, "seed of the folds and of the classifier");
-  c->add_flag("--search", o->c.search, "search (w, thr) and (alpha, thr) on the training folds only");
-  c->add_option("--set", o->c.sets, "override configs/temporal.json or configs/classifiers.json (svm.C=1)");
-  c->add_option("--threads", o->c.threads, "worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
-  c->add_option("--plots", o->c.plots_dir, "write Figs 4.6-4.7 style PNGs into this folder");
-  c->add_option("--plot-sequences", o->plot_ids, "comma-separated sequence ids to plot (default: one stable, one unstable)");
-  c->add_option("--per-sample", o->c.per_sample_csv, "CSV of every test sample's output and filter values");
-  c->add_option("--save-model", o->c.save_model, "also train on all training data and write a .gmb for grasp-ml stream");
-  c->add_option("-o,--output", o->output, "write the JSON results to this file");
-  c->add_flag("--json", o->json, "print JSON instead of Markdown tables");
-  c->callback([o, seed] { run_continuous_cmd(*o, seed->count() > 0); });
 }
 
 }  // namespace graspml::app

@@ -32,7 +32,7 @@ void register_stream(CLI::App& parent) {
       "{\"event\":\"grasp_end\"}. One JSON line out per sample (probability, filtered value, decision,\n"
       "latency). Bad lines are reported on stderr with their line number and skipped.\n"
       "Defaults: configs/temporal.json (filters, stream buffering). docs/stream.md is the protocol.");
-  c->add_option("-m,--model", o->s.model, "model bundle (.gmb), e.g. from grasp-ml continuous --save-model")->required();
+  c->add_option("-m,--model", o->s.model, "model bundle (.gmb), e.g. from grasp-ml eval --continuous --save-model")->required();
   c->add_option("-i,--input", o->s.input, "JSON Lines file (default - = stdin)");
   c->add_option("--listen", o->s.listen, "serve one TCP connection on 127.0.0.1:PORT (0 = any free port)");
   c->add_option("--reply", o->s.reply, "with --listen: write results to 'socket' (default) or 'stdout'");

@@ -1,6 +1,6 @@
 #pragma once
 /// The continuous-stability protocol of thesis 4.3 / 4.5.4, behind
-/// `grasp-ml continuous` (to become `grasp-ml eval --continuous`).
+/// `grasp-ml eval --continuous`.
 ///
 /// Training (4.3): from each training sequence the first sample, labelled
 /// unstable ("the hand has not achieved contact yet"), and the last sample,

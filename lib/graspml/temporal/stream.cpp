@@ -526,7 +526,7 @@ std::string StreamSummary::to_text() const {
 
 StreamSummary run_stream(const StreamOptions& opt) {
   // Options and configuration first (usage errors before any I/O).
-  if (opt.model.empty()) throw UsageError("--model is required (a .gmb, e.g. from grasp-ml continuous --save-model)");
+  if (opt.model.empty()) throw UsageError("--model is required (a .gmb, e.g. from grasp-ml eval --continuous --save-model)");
   const int sources = (!opt.listen.empty()) + (!opt.replay.empty()) + (opt.input != "-" && !opt.input.empty());
   if (sources > 1) throw UsageError("give one input: stdin (default), --input FILE, --listen 127.0.0.1:PORT or --replay grasps.h5");
   if (!opt.reply.empty() && opt.listen.empty()) throw UsageError("--reply applies to --listen only");

@@ -124,7 +124,7 @@ class BoundedWriter {
 };
 
 struct StreamOptions {
-  std::string model;       ///< .gmb (e.g. from `grasp-ml continuous --save-model`)
+  std::string model;       ///< .gmb (e.g. from `grasp-ml eval --continuous --save-model`)
   std::string input = "-"; ///< "-" stdin
   std::string listen;      ///< "127.0.0.1:PORT" (PORT 0 = any free port): serve one TCP connection
   std::string reply = "";  ///< with listen: "socket" (default) or "stdout"
