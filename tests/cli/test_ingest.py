@@ -289,6 +289,9 @@ class InfoBadFiles(CliTest):
         with h5py.File(bad, "r+") as f:
             f.attrs["sequence_count"] = np.int64(41)
         self.assertFails(["info", bad], 1, r"count\.h5:/sequences/offset: has 40 rows, expected at least 41")
+        with h5py.File(bad, "r+") as f:  # found by fuzz_data_grasps_h5_structured: no allocation for the count
+            f.attrs["sequence_count"] = np.int64(3928062464834396134)
+        self.assertFails(["info", bad], 1, r"count\.h5:/sequences/offset: has 40 rows, expected at least 3928062464834396134")
 
 
 class KilledAppend(CliTest):

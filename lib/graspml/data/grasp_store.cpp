@@ -136,12 +136,26 @@ struct GraspFileReader::Impl {
     }
     if (jd[0] < total_rows[0]) total_rows[0] = jd[0];
 
-    std::vector<std::int64_t> offset(n), length(n);
-    std::vector<std::int8_t> label(n);
-    std::vector<double> pose(n * 7);
     Handle d_off = open_dataset("/sequences/offset"), d_len = open_dataset("/sequences/length"),
            d_lab = open_dataset("/sequences/label"), d_pose = open_dataset("/sequences/pose"),
            d_extra = open_dataset("/sequences/extra");
+    // sequence_count is only trusted up to the extent of every per-sequence
+    // array: a foreign or damaged file must not make us allocate for a count
+    // the file cannot hold.
+    auto check_extent = [&](hid_t d, const std::string& p) {
+      const auto dd = h5::dims(d, path, p);
+      if (dd.empty() || dd[0] < n)
+        throw DataError(path + ":" + p, "has " + std::to_string(dd.empty() ? 0 : dd[0]) + " rows, expected at least " +
+                                            std::to_string(n) + " (the sequence_count attribute)");
+    };
+    check_extent(d_off, "/sequences/offset");
+    check_extent(d_len, "/sequences/length");
+    check_extent(d_lab, "/sequences/label");
+    check_extent(d_pose, "/sequences/pose");
+    check_extent(d_extra, "/sequences/extra");
+    std::vector<std::int64_t> offset(n), length(n);
+    std::vector<std::int8_t> label(n);
+    std::vector<double> pose(n * 7);
     h5::read_rows(d_off, H5T_NATIVE_INT64, 0, n, offset.data(), path, "/sequences/offset");
     h5::read_rows(d_len, H5T_NATIVE_INT64, 0, n, length.data(), path, "/sequences/length");
     h5::read_rows(d_lab, H5T_NATIVE_INT8, 0, n, label.data(), path, "/sequences/label");
@@ -152,6 +166,7 @@ struct GraspFileReader::Impl {
     for (const char* c : kStringColumns) {
       std::string p = std::string("/sequences/") + c;
       Handle d = open_dataset(p);
+      check_extent(d, p);
       strings.push_back(h5::read_strings(d, 0, n, path, p));
     }
     auto extra = h5::read_strings(d_extra, 0, n, path, "/sequences/extra");
@@ -176,6 +191,11 @@ struct GraspFileReader::Impl {
       if (offset[i] != expect || length[i] <= 0)
         throw DataError(where, "offset " + std::to_string(offset[i]) + " / length " + std::to_string(length[i]) +
                                    " inconsistent (expected offset " + std::to_string(expect) + ", length > 0)");
+      // expect <= total_rows holds throughout, so the sum cannot overflow.
+      if (static_cast<std::uint64_t>(length[i]) > total_rows[0] - static_cast<std::uint64_t>(expect))
+        throw DataError(path + ":/samples", "sequences need more than the " + std::to_string(total_rows[0]) +
+                                                " samples the file holds (sequence " + std::to_string(i) +
+                                                " has length " + std::to_string(length[i]) + "; truncated file?)");
       expect += length[i];
       const double* p = &pose[i * 7];
       if (!std::isnan(p[0])) si.pose = Pose{p[0], p[1], p[2], p[3], p[4], p[5], p[6]};
