@@ -5,6 +5,7 @@ import csv
 import io
 import json
 import os
+import shutil
 import sys
 import unittest
 
@@ -182,14 +183,33 @@ class ExtractTest(CliTest):
     def test_info_describes_features_file(self):
         self.extract("--features", "moments,lbp", "--samples", "first_last")
         p = run("info", self.path("f.h5"), "--json")
-        if p.returncode != 0 and "cannot describe" in p.stderr:
-            self.skipTest("info does not dispatch features.h5 to features::describe_feature_file yet")
         self.assertEqual(p.returncode, 0, p.stderr)
         d = json.loads(p.stdout)
         self.assertEqual(d["kind"], "features")
         self.assertEqual(d["samples"], 60)
         self.assertEqual([r["name"] for r in d["representations"]], ["moments", "lbp", "joints"])
         self.assertEqual(d["labels"]["unstable"], 45)
+
+    def test_declared_size_beyond_memory_is_a_clear_error(self):
+        """A features.h5 whose /X declares far more than it stores (a chunked
+        dataset of huge extent with no chunks written: a few kB on disk) is
+        refused before allocating (found by fuzz_features_table_h5_structured)."""
+        import h5py
+        self.extract("--features", "moments")
+        huge = self.path("huge.h5")
+        shutil.copy(self.path("f.h5"), huge)
+        with h5py.File(huge, "r+") as f:
+            cols = f["X"].shape[1]
+            del f["X"]
+            f.create_dataset("X", shape=(2 ** 32, cols), chunks=(1024, cols), dtype="f4")
+        self.assertLess(os.path.getsize(huge), 1 << 20)
+        self.assertFails(["train", huge, "-o", self.path("m.gmb")], 1,
+                         r"huge\.h5:/X: 4294967296 x %d features would need \d+ bytes in memory, more than the limit" % cols)
+        # The limit is GRASPML_MAX_LOAD_BYTES when set.
+        p = run("train", self.path("f.h5"), "-o", self.path("m.gmb"), env=dict(os.environ, GRASPML_MAX_LOAD_BYTES="100"))
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("more than the limit of 100 bytes", p.stderr)
+        self.assertNoLeftovers("m.gmb")
 
     def test_per_feature_rate_csv_and_png(self):
         csv_path = self.path("rates.csv")

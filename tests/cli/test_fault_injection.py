@@ -177,6 +177,84 @@ class RecorderKillPoints(CliTest):
                 np.testing.assert_array_equal(a["samples/tactile/left"][:na], b["samples/tactile/left"][:na])
 
 
+class BridgeConnectionCut(CliTest):
+    """The bridge's TCP connection cut in the middle of a grasp, by a clean
+    close (FIN: the driver process ended) and by a reset (RST: a crashed host
+    or cable pulled): the recorder ends with a clear error naming the cut
+    grasp, every finished grasp is intact, and a new session appends to the
+    same file."""
+
+    def session(self, out, seqs, partial, reset, append=False):
+        import socket
+        import struct
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        cmd = [BIN, "record", "--hand", f"jsonl:tcp://127.0.0.1:{port}", "--bridge-hand", "wrt102", "-q", "-o", out]
+        proc = subprocess.Popen(cmd + (["--append"] if append else []), stderr=subprocess.PIPE,
+                                stdout=subprocess.DEVNULL, text=True)
+        deadline = time.time() + 30
+        while True:
+            try:
+                c = socket.create_connection(("127.0.0.1", port), timeout=5)
+                break
+            except OSError:
+                if time.time() > deadline or proc.poll() is not None:
+                    proc.kill()
+                    self.fail("recorder did not listen: " + proc.communicate()[1])
+                time.sleep(0.05)
+        data = "".join(bridge_lines(q) for q in seqs)
+        if partial is not None:  # the begin line and the first half of the samples of one more grasp
+            data += "".join(bridge_lines(partial).splitlines(True)[: 1 + len(partial["samples"]) // 2])
+        c.sendall(data.encode())
+        time.sleep(0.3)  # let the recorder read it all before the cut
+        if reset:
+            c.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        c.close()
+        _, err = proc.communicate(timeout=60)
+        return proc.returncode, err
+
+    def check_file(self, out, seqs):
+        self.assertEqual(run("info", out).returncode, 0)
+        with h5py.File(out, "r") as f:
+            k = int(f.attrs["sequence_count"])
+            self.assertEqual([x.decode() for x in f["sequences/id"][:k]], [q["id"] for q in seqs])
+        check_intact(self, out, {int(q["id"][1:]): q for q in seqs})
+
+    def test_clean_close_mid_grasp(self):
+        out = self.path("cut.h5")
+        seqs = [sequence(i) for i in range(4)]
+        code, err = self.session(out, seqs[:3], seqs[3], reset=False)
+        self.assertEqual(code, 1, err)
+        self.assertRegex(err, r"tcp://127\.0\.0\.1:\d+:\d+: stream ended inside grasp 's3' after 6 samples "
+                              r"\(connection closed mid-grasp\?\); that grasp is discarded")
+        self.check_file(out, seqs[:3])
+        # The driver reconnects and sends the lost grasp again: appended after the others.
+        code, err = self.session(out, seqs[3:], None, reset=False, append=True)
+        self.assertEqual(code, 0, err)
+        self.check_file(out, seqs)
+        self.assertNoLeftovers()
+
+    def test_reset_mid_grasp(self):
+        out = self.path("rst.h5")
+        seqs = [sequence(i) for i in range(3)]
+        code, err = self.session(out, seqs[:2], seqs[2], reset=True)
+        self.assertEqual(code, 1, err)
+        # A reset seen as an error from read(), or (if the data was read first) as the end of the stream.
+        self.assertRegex(err, r"Connection reset by peer \(a grasp in progress is discarded; finished grasps are in "
+                              r"the file\)|stream ended inside grasp 's2'")
+        self.check_file(out, seqs[:2])
+        self.assertNoLeftovers()
+
+    def test_cut_before_the_first_grasp_finishes_leaves_no_file(self):
+        out = self.path("none.h5")
+        code, err = self.session(out, [], sequence(0), reset=False)
+        self.assertEqual(code, 1, err)
+        self.assertIn("stream ended inside grasp 's0'", err)
+        self.assertFalse(os.path.exists(out))
+        self.assertNoLeftovers()
+
+
 def limit_file_size(nbytes):
     def pre():
         # Writes past the limit fail with EFBIG instead of killing the process.

@@ -8,6 +8,15 @@
 
 #include "graspml/util/error.hpp"
 
+// Readers refuse allocations above GRASPML_MAX_LOAD_BYTES (util/memory.hpp);
+// under the fuzzer that limit must sit below libFuzzer's own malloc limit
+// (-rss_limit_mb=2048 in scripts/fuzz.sh) so a file declaring huge arrays is
+// the reader's clear error, not a fuzzer out-of-memory report.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  setenv("GRASPML_MAX_LOAD_BYTES", "268435456", 0);
+  return 0;
+}
+
 #define GRASPML_FUZZ_GUARD(body)                                                        \
   try {                                                                                 \
     body;                                                                               \

@@ -15,6 +15,7 @@
 #include "graspml/data/hdf5_util.hpp"
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/memory.hpp"
 
 namespace graspml::data {
 namespace fs = std::filesystem;
@@ -232,6 +233,10 @@ struct GraspFileReader::Impl {
     }
     const std::uint64_t ns = s1 - s0;
     const std::size_t J = hand.joints.size();
+    std::uint64_t per_sample = sizeof(double) + sizeof(float) * J;
+    for (const auto& sn : hand.sensors) per_sample += sizeof(float) * static_cast<std::uint64_t>(sn.taxel_count());
+    util::check_load_size(ns, per_sample, path + ":/samples",
+                          std::to_string(ns) + " samples of sequence '" + seqs[first].id + "'" + (count > 1 ? " ..." : ""));
     std::vector<double> tbuf(ns);
     std::vector<float> jbuf(ns * J);
     h5::read_rows(time, H5T_NATIVE_DOUBLE, s0, ns, tbuf.data(), path, "/samples/time");

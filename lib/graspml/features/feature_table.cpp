@@ -10,6 +10,7 @@
 
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/memory.hpp"
 
 namespace graspml::features {
 using nlohmann::json;
@@ -310,6 +311,10 @@ FeatureTable read_table(const std::string& path, bool with_x) {
   Hid d = r.open("/X", dims);
   if (dims.size() != 2) throw DataError(where(r.file, "/X"), "expected a 2-D array (samples x features)");
   const std::size_t n = dims[0], f = dims[1];
+  // The per-row arrays below are checked against the same n.
+  util::check_load_size(util::checked_product(n, f), with_x ? sizeof(float) : 0, where(r.file, "/X"),
+                        std::to_string(n) + " x " + std::to_string(f) + " features");
+  util::check_load_size(n, 64, where(r.file, "/X"), std::to_string(n) + " rows");
   t.X.resize(with_x ? static_cast<Eigen::Index>(n) : 0, static_cast<Eigen::Index>(f));
   if (with_x && n && f && H5Dread(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, t.X.data()) < 0)
     throw DataError(where(r.file, "/X"), "cannot read");

@@ -103,7 +103,8 @@ bool JsonlDriver::next_line(std::string& line) {
     } else if (errno == EINTR) {
       if (stop_requested()) return false;
     } else {
-      throw IoError("bridge: read from " + opt_.endpoint + ": " + std::strerror(errno));
+      throw IoError("bridge: read from " + opt_.endpoint + ": " + std::strerror(errno) +
+                    " (a grasp in progress is discarded; finished grasps are in the file)");
     }
   }
 }
@@ -295,7 +296,13 @@ GraspResult JsonlDriver::record_grasp(std::size_t) {
       opt_.warn(where + ": bad field (" + e.what() + "); line skipped");
     }
   }
-  if (cur) opt_.warn(src + ": stream ended inside grasp '" + cur->id + "'; that grasp is discarded");
+  // A stream that ends inside a grasp was cut (driver crash, connection
+  // closed mid-grasp): that grasp is lost, which the session reports as a
+  // failure; every grasp finished before it is already in the file.
+  if (cur)
+    return {GraspStatus::Failed, {},
+            src + ":" + std::to_string(line_no_) + ": stream ended inside grasp '" + cur->id + "' after " +
+                std::to_string(cur->length()) + " samples (connection closed mid-grasp?); that grasp is discarded"};
   return {GraspStatus::EndOfStream, {}, ""};
 }
 

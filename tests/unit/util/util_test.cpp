@@ -7,6 +7,7 @@
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/memory.hpp"
 #include "graspml/util/parallel.hpp"
 #include "graspml/util/rng.hpp"
 
@@ -109,4 +110,24 @@ TEST(Parallel, CoversEveryIndexOnceAndRethrows) {
 TEST(DidYouMean, ClosestOrNothing) {
   EXPECT_EQ(util::did_you_mean("moments", {"moment", "histogram"}), "moment");
   EXPECT_EQ(util::did_you_mean("zzzzzz", {"moments", "histogram"}), "");
+}
+
+TEST(LoadLimit, CheckedProductAndEnvironmentOverride) {
+  EXPECT_EQ(util::checked_product(3, 5), 15u);
+  EXPECT_EQ(util::checked_product(0, UINT64_MAX), 0u);
+  EXPECT_EQ(util::checked_product(std::uint64_t{1} << 32, std::uint64_t{1} << 32), UINT64_MAX);  // 2^64 overflows
+  ::setenv("GRASPML_MAX_LOAD_BYTES", "1000", 1);
+  EXPECT_EQ(util::max_load_bytes(), 1000u);
+  EXPECT_NO_THROW(util::check_load_size(250, 4, "f.h5:/X", "250 values"));  // exactly at the limit
+  try {
+    util::check_load_size(251, 4, "f.h5:/X", "251 values");
+    FAIL() << "expected a DataError";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("f.h5:/X"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("251 values would need 1004 bytes"), std::string::npos);
+  }
+  EXPECT_THROW(util::check_load_size(UINT64_MAX, 2, "f", "x"), DataError);  // overflowing byte count
+  ::setenv("GRASPML_MAX_LOAD_BYTES", "not-a-number", 1);  // ignored: half the physical memory
+  EXPECT_GT(util::max_load_bytes(), 1000u);
+  ::unsetenv("GRASPML_MAX_LOAD_BYTES");
 }
