@@ -192,6 +192,26 @@ class Shards(EvalTest):
         self.assertEqual(self.files(out), before)
 
 
+    def test_single_class_data_set_in_a_grid_is_a_row_of_dashes(self):
+        import shutil
+        import h5py
+        one = self.path("one_class.h5")
+        shutil.copy(self.grasps, one)
+        with h5py.File(one, "r+") as f:
+            f["sequences/label"][...] = 1  # every grasp stable: nothing to balance
+        out = self.path("res")
+        p = run("eval", self.grasps, one, "--names", "D1,D2", "-f", "moments", "-c", "knn", "-k", "5", "-o", out)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertRegex(p.stderr, r"D2: nothing to evaluate after balancing \(40 stable, 0 unstable\); its row is \"-\"")
+        self.assertRegex(p.stdout, r"\| D1, Moments \| \d+\.\d%")
+        self.assertIn("| D2, Moments | - |", p.stdout)
+        with open(os.path.join(out, "results.json")) as f:
+            cells = json.load(f)["cells"]
+        self.assertEqual([c["status"] for c in cells], ["ok", "skipped"])
+        # Alone it is an error: there is nothing to report.
+        self.assertFails(["eval", one, "-f", "moments", "-c", "knn"], 1, r"nothing to evaluate after balancing")
+
+
 class BadInput(EvalTest):
     def test_fewer_samples_of_a_class_than_folds(self):
         self.assertFails(["eval", self.grasps, "-f", "moments", "-c", "knn", "-k", "20", "-o", self.path("o")], 1,

@@ -284,6 +284,7 @@ struct Unit {
   std::vector<Split> splits;
   std::vector<std::size_t> eval_rows;  // ascending; per-sample results follow this order
   json key;                            // what determines the unit's rows and folds
+  std::string unusable;                // why the unit cannot be evaluated (its cells are "-"), "" if it can
 };
 
 const std::vector<std::string>& group_column(const Loaded& d, const std::string& col) {
@@ -379,7 +380,20 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
       units.push_back(std::move(u));
     };
     if (proto == "kfold") {
-      auto rows = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
+      std::vector<std::size_t> rows;
+      try {
+        rows = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
+      } catch (const DataError& e) {
+        // In a grid of several data sets, one that holds a single class (a
+        // grasp strategy that never holds, say) is a row of "-" with the
+        // reason, as the thesis shows cells it could not fill; alone it is an error.
+        if (ds.size() == 1) throw;
+        Unit u;
+        u.key = base;
+        u.unusable = e.detail();
+        add(std::move(u));
+        continue;
+      }
       add(kfold_unit(d, rows, cfg, "", base, d.name));
     } else if (proto == "curve") {
       auto all = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
@@ -762,7 +776,10 @@ EvalReport run_eval(const EvalOptions& opt) {
   Results res;
   res.features = reps;
   res.classifiers = cfg["classifier_list"].get<std::vector<std::string>>();
-  for (const auto& u : units) res.units.push_back(u.info);
+  for (const auto& u : units) {
+    res.units.push_back(u.info);
+    if (!u.unusable.empty()) warn(u.unusable + "; its row is \"-\"");
+  }
   res.provenance = {{"tool", "grasp-ml"}, {"tool_version", kToolVersion}, {"seed", cfg["seed"]},
                     {"config", cfg}, {"data", data_j}};
   const double confidence = cfg["confidence"].get<double>();
@@ -807,6 +824,12 @@ EvalReport run_eval(const EvalOptions& opt) {
                           {"seed", cfg["seed"]},
                           {"keep_probabilities", keep_prob}};
         const View& v = views[un.dataset][f];
+        if (!un.unusable.empty()) {
+          CellResult r;
+          r.reason = un.unusable;
+          res.cells[idx] = r;
+          continue;
+        }
         if (!v.present) {
           CellResult r;
           r.reason = d.name + " has no " + reps[f] + " columns";
