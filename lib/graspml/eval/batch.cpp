@@ -380,13 +380,15 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
       units.push_back(std::move(u));
     };
     if (proto == "kfold") {
-      std::vector<std::size_t> rows;
+      Unit ku;
       try {
-        rows = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
+        auto rows = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
+        ku = kfold_unit(d, rows, cfg, "", base, d.name);
       } catch (const DataError& e) {
         // In a grid of several data sets, one that holds a single class (a
-        // grasp strategy that never holds, say) is a row of "-" with the
-        // reason, as the thesis shows cells it could not fill; alone it is an error.
+        // grasp strategy that never holds, say) or too few of one for the
+        // folds is a row of "-" with the reason, as the thesis shows cells it
+        // could not fill; alone it is an error.
         if (ds.size() == 1) throw;
         Unit u;
         u.key = base;
@@ -394,7 +396,7 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
         add(std::move(u));
         continue;
       }
-      add(kfold_unit(d, rows, cfg, "", base, d.name));
+      add(std::move(ku));
     } else if (proto == "curve") {
       auto all = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
       for (std::size_t s : p["sizes"].get<std::vector<std::size_t>>()) {
