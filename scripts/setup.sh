@@ -8,7 +8,8 @@ GRASPML_APT_PACKAGES="cmake ninja-build g++ clang libclang-rt-14-dev pkg-config
   libsvm-dev libsvm-tools libopencv-dev libeigen3-dev libhdf5-dev hdf5-tools libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libgl-dev libnlopt-dev libnlopt-cxx-dev libpugixml-dev
   python3-h5py python3-numpy python3-sklearn python3-matplotlib python3-skimage parallel ccache
-  libnanoflann-dev python3-statsmodels"
+  libnanoflann-dev python3-statsmodels
+  libbz2-dev liblz4-dev python3-rosbag python3-genpy python3-std-msgs python3-sensor-msgs python3-roslz4"
 
 graspml_root() { cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd; }
 

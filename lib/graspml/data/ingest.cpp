@@ -2,7 +2,9 @@
 
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <set>
+#include <sstream>
 #include <unordered_map>
 
 #include "graspml/data/csv.hpp"
@@ -40,7 +42,8 @@ std::string get_string(const json& j, const char* key, const std::string& where,
 IngestMapping IngestMapping::from_json(const json& j, const std::string& where) {
   if (!j.is_object()) throw DataError(where, "mapping must be a JSON object");
   static const std::set<std::string> known = {"format", "hand", "delimiter", "columns", "taxel_pattern", "sensors",
-                                              "joint_pattern", "joints", "extra", "comment", "description"};
+                                              "joint_pattern", "joints", "extra", "comment", "description",
+                                              "rosbag"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known.count(it.key())) {
       std::string hint = util::did_you_mean(it.key(), std::vector<std::string>(known.begin(), known.end()));
@@ -52,7 +55,8 @@ IngestMapping IngestMapping::from_json(const json& j, const std::string& where) 
     if (f == "csv-long" || f == "csv") m.format = InputFormat::CsvLong;
     else if (f == "csv-wide") m.format = InputFormat::CsvWide;
     else if (f == "jsonl") m.format = InputFormat::JsonLines;
-    else throw DataError(where, "format '" + f + "' is not one of csv-long, csv-wide, jsonl");
+    else if (f == "rosbag") m.format = InputFormat::RosBag;
+    else throw DataError(where, "format '" + f + "' is not one of csv-long, csv-wide, jsonl, rosbag");
   }
   if (j.contains("hand")) {
     if (j["hand"].is_string()) m.hand = HandSpec::load(j["hand"].get<std::string>());
@@ -110,6 +114,7 @@ IngestMapping IngestMapping::from_json(const json& j, const std::string& where) 
       m.extra_columns.push_back(e.get<std::string>());
     }
   }
+  if (j.contains("rosbag")) m.rosbag = rosbag::RosbagMapping::from_json(j["rosbag"], where);
   return m;
 }
 
@@ -120,8 +125,9 @@ InputFormat detect_format(const std::string& path, const IngestMapping& m) {
   auto ends = [&](const char* s) { return path.size() >= std::strlen(s) && path.ends_with(s); };
   if (ends(".csv") || ends(".tsv") || ends(".csv.txt")) return InputFormat::CsvLong;
   if (ends(".jsonl") || ends(".ndjson") || ends(".json")) return InputFormat::JsonLines;
+  if (ends(".bag")) return InputFormat::RosBag;
   throw UsageError(path + ": cannot tell the input format from the name; give a mapping with \"format\": "
-                          "\"csv-long\" | \"csv-wide\" | \"jsonl\"");
+                          "\"csv-long\" | \"csv-wide\" | \"jsonl\" | \"rosbag\"");
 }
 
 namespace {
@@ -512,6 +518,17 @@ void ingest_jsonl(const std::string& path, std::istream& in, const HandSpec& han
   finish();
 }
 
+/// Whether a seekable stream starts with the ROS bag magic; leaves it at the start.
+bool has_bag_magic(std::istream& in) {
+  char head[rosbag::kBagMagic.size()] = {};
+  in.read(head, sizeof head);
+  const bool bag = in.gcount() == static_cast<std::streamsize>(sizeof head) &&
+                   std::string_view(head, sizeof head) == rosbag::kBagMagic;
+  in.clear();
+  in.seekg(0);
+  return bag;
+}
+
 }  // namespace
 
 void ingest_file(const std::string& path, const HandSpec& hand, const IngestMapping& mapping,
@@ -525,11 +542,20 @@ void ingest_file(const std::string& path, const HandSpec& hand, const IngestMapp
     in = &file;
   }
   InputFormat fmt;
+  std::istringstream buffered;  // stdin that starts like a ROS bag, read whole to check the magic
   if (path == "-" && !mapping.format) {
-    // stdin has no name to go by: JSON Lines start with '{', CSV with a header.
+    // stdin has no name to go by: JSON Lines start with '{', CSV with a header,
+    // a ROS bag with its magic.
     int c;
     while ((c = in->peek()) != EOF && std::isspace(c)) in->get();
-    fmt = in->peek() == '{' ? InputFormat::JsonLines : InputFormat::CsvLong;
+    if (in->peek() == '#') {
+      buffered.str(std::string(std::istreambuf_iterator<char>(*in), std::istreambuf_iterator<char>()));
+      in = &buffered;
+    }
+    fmt = in->peek() == '{' ? InputFormat::JsonLines
+          : buffered.str().starts_with(rosbag::kBagMagic) ? InputFormat::RosBag : InputFormat::CsvLong;
+  } else if (!mapping.format && path != "-" && has_bag_magic(file)) {
+    fmt = InputFormat::RosBag;  // the magic decides whatever the file is called
   } else {
     fmt = detect_format(path, mapping);
   }
@@ -540,7 +566,12 @@ void ingest_stream(std::istream& in, const std::string& name, InputFormat fmt, c
                    const IngestMapping& mapping, const std::string& default_session,
                    const std::function<void(GraspSequence&&)>& sink) {
   check_mapping_names(mapping, hand, "mapping");
-  if (fmt == InputFormat::JsonLines) ingest_jsonl(name, in, hand, default_session, sink);
+  if (fmt == InputFormat::RosBag) {
+    if (!mapping.rosbag)
+      throw UsageError(name + ": a ROS bag needs a mapping with a \"rosbag\" section naming its topics "
+                              "(--mapping configs/ingest/rosbag_sdh.json; docs/rosbag.md)");
+    rosbag::ingest_rosbag(in, name, hand, *mapping.rosbag, default_session, sink);
+  } else if (fmt == InputFormat::JsonLines) ingest_jsonl(name, in, hand, default_session, sink);
   else ingest_csv(name, in, hand, mapping, fmt, default_session, sink);
   if (in.bad()) throw IoError(name + ": read error");
 }

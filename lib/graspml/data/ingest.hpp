@@ -15,10 +15,11 @@
 
 #include "graspml/data/grasp_sequence.hpp"
 #include "graspml/data/hand_spec.hpp"
+#include "graspml/data/rosbag.hpp"
 
 namespace graspml::data {
 
-enum class InputFormat { CsvLong, CsvWide, JsonLines };
+enum class InputFormat { CsvLong, CsvWide, JsonLines, RosBag };
 
 /// Which columns are which. Patterns substitute {sensor}, {index} (row-major
 /// taxel or electrode index), {row}, {col} and {joint}.
@@ -39,13 +40,15 @@ struct IngestMapping {
   std::string joint_pattern = "{joint}";
   std::map<std::string, std::string> joint_columns;    ///< per-joint override
   std::vector<std::string> extra_columns;              ///< copied into GraspSequence::extra (numbers or strings)
+  std::optional<rosbag::RosbagMapping> rosbag;         ///< "rosbag": topics, boundaries, labels (docs/rosbag.md)
 
   /// Parse and check against nothing but itself; `where` names the file.
   static IngestMapping from_json(const nlohmann::json& j, const std::string& where);
   static IngestMapping load(const std::string& path);
 };
 
-/// Format from an explicit mapping value or the file name (.csv, .jsonl, .ndjson, .json).
+/// Format from an explicit mapping value or the file name (.csv, .jsonl, .ndjson, .json, .bag).
+/// ingest_file() also recognises a ROS bag by its "#ROSBAG V2.0" magic whatever its name.
 InputFormat detect_format(const std::string& path, const IngestMapping& mapping);
 
 /// Read one input, calling `sink` with each complete, validated sequence in
