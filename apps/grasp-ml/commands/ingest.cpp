@@ -1,4 +1,4 @@
-// grasp-ml ingest: CSV / JSON Lines recordings -> grasps.h5.
+// grasp-ml ingest: CSV / JSON Lines / ROS bag recordings -> grasps.h5.
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -17,6 +17,7 @@ struct IngestOptions {
   std::string mapping;
   std::string hand;
   std::string session;
+  std::string format;
   int deflate = 1;
   bool quiet = false;
   bool append = false;
@@ -26,6 +27,7 @@ struct IngestOptions {
 void run_ingest(const IngestOptions& o) {
   data::IngestMapping mapping;
   if (!o.mapping.empty()) mapping = data::IngestMapping::load(o.mapping);
+  if (!o.format.empty()) mapping.format = data::parse_input_format(o.format, "--format");
   data::HandSpec hand;
   if (!o.hand.empty()) hand = data::HandSpec::load(o.hand);
   else if (mapping.hand) hand = *mapping.hand;
@@ -77,17 +79,22 @@ void run_ingest(const IngestOptions& o) {
 
 void register_ingest(CLI::App& parent) {
   auto o = std::make_shared<IngestOptions>();
-  auto* c = parent.add_subcommand("ingest", "Convert CSV / JSON Lines recordings into grasps.h5");
+  auto* c = parent.add_subcommand("ingest", "Convert CSV / JSON Lines / ROS bag recordings into grasps.h5");
   c->footer(
       "Examples:\n"
       "  grasp-ml ingest samples.csv --mapping configs/ingest/long_csv.json -o grasps.h5\n"
       "  grasp-ml ingest a.jsonl b.jsonl --hand wrt102 -o grasps.h5\n"
+      "  grasp-ml ingest session1.bag --mapping configs/ingest/rosbag_sdh.json -o grasps.h5\n"
       "Formats: csv-long (one row per sample), csv-wide (one row per grasp), jsonl (one sample or one\n"
-      "sequence per line); see docs/data-format.md.");
+      "sequence per line), rosbag (ROS 1 bag, found by its magic; topics in the mapping's \"rosbag\"\n"
+      "section); see docs/data-format.md and docs/rosbag.md.");
   c->add_option("inputs", o->inputs, "input files (- for stdin)")->required();
   c->add_option("-o,--output", o->output, "output grasps.h5 (- for stdout)")->required();
   c->add_option("-m,--mapping", o->mapping, "JSON column mapping (configs/ingest/*.json)");
   c->add_option("--hand", o->hand, "hand spec name in configs/hands or a path to one");
+  c->add_option("--format", o->format, "input format: csv-long, csv-wide, jsonl or rosbag (default: the mapping's, "
+                                       "else a bag's magic or the file extension)")
+      ->check(CLI::IsMember({"csv-long", "csv", "csv-wide", "jsonl", "rosbag"}));
   c->add_option("--session", o->session, "session id for all inputs (default: each input's file name)");
   c->add_option("--deflate", o->deflate, "compression level 0-9")->check(CLI::Range(0, 9))->capture_default_str();
   c->add_flag("-q,--quiet", o->quiet, "no summary on stderr");

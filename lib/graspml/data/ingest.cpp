@@ -39,6 +39,14 @@ std::string get_string(const json& j, const char* key, const std::string& where,
 
 }  // namespace
 
+InputFormat parse_input_format(const std::string& f, const std::string& where) {
+  if (f == "csv-long" || f == "csv") return InputFormat::CsvLong;
+  if (f == "csv-wide") return InputFormat::CsvWide;
+  if (f == "jsonl") return InputFormat::JsonLines;
+  if (f == "rosbag") return InputFormat::RosBag;
+  throw DataError(where, "format '" + f + "' is not one of csv-long, csv-wide, jsonl, rosbag");
+}
+
 IngestMapping IngestMapping::from_json(const json& j, const std::string& where) {
   if (!j.is_object()) throw DataError(where, "mapping must be a JSON object");
   static const std::set<std::string> known = {"format", "hand", "delimiter", "columns", "taxel_pattern", "sensors",
@@ -51,12 +59,7 @@ IngestMapping IngestMapping::from_json(const json& j, const std::string& where) 
     }
   IngestMapping m;
   if (j.contains("format")) {
-    std::string f = get_string(j, "format", where, "");
-    if (f == "csv-long" || f == "csv") m.format = InputFormat::CsvLong;
-    else if (f == "csv-wide") m.format = InputFormat::CsvWide;
-    else if (f == "jsonl") m.format = InputFormat::JsonLines;
-    else if (f == "rosbag") m.format = InputFormat::RosBag;
-    else throw DataError(where, "format '" + f + "' is not one of csv-long, csv-wide, jsonl, rosbag");
+    m.format = parse_input_format(get_string(j, "format", where, ""), where);
   }
   if (j.contains("hand")) {
     if (j["hand"].is_string()) m.hand = HandSpec::load(j["hand"].get<std::string>());

@@ -47,6 +47,9 @@ struct IngestMapping {
   static IngestMapping load(const std::string& path);
 };
 
+/// "csv-long" (or "csv"), "csv-wide", "jsonl", "rosbag"; DataError(where) otherwise.
+InputFormat parse_input_format(const std::string& name, const std::string& where);
+
 /// Format from an explicit mapping value or the file name (.csv, .jsonl, .ndjson, .json, .bag).
 /// ingest_file() also recognises a ROS bag by its "#ROSBAG V2.0" magic whatever its name.
 InputFormat detect_format(const std::string& path, const IngestMapping& mapping);
