@@ -603,7 +603,9 @@ RosbagMapping RosbagMapping::from_json(const json& j, const std::string& where) 
       if (!t["sensors"].is_object()) throw DataError(where, what + ".sensors must map hand sensors to ROS sensor names or matrix ids");
       for (auto it = t["sensors"].begin(); it != t["sensors"].end(); ++it) {
         if (it.value().is_string()) tt.sensors[it.key()] = it.value().get<std::string>();
-        else if (it.value().is_number_unsigned()) tt.sensors[it.key()] = std::to_string(it.value().get<std::uint64_t>());
+        else if (it.value().is_number_integer() && it.value().get<std::int64_t>() >= 0 &&
+                 it.value().get<std::int64_t>() <= 0xffffffffLL)
+          tt.sensors[it.key()] = std::to_string(it.value().get<std::int64_t>());
         else throw DataError(where, what + ".sensors." + it.key() + " must be a sensor name or a matrix id (>= 0)");
       }
     }
