@@ -103,13 +103,19 @@ std::span<const std::uint8_t> bytes(const std::string& s) {
   return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()};
 }
 
-std::vector<MessageRecord> read_all(const std::string& b, std::vector<std::string>* payloads = nullptr) {
+// A message copied out of the visitor (MessageRecord points into the reader).
+struct Msg {
+  Connection conn;
+  RosTime time;
+  std::string data, where;
+};
+
+std::vector<Msg> read_all(const std::string& b) {
   std::istringstream in(b);
   BagReader r(in, "t.bag");
-  std::vector<MessageRecord> out;
+  std::vector<Msg> out;
   r.for_each_message([&](const MessageRecord& m) {
-    out.push_back(m);
-    if (payloads) payloads->emplace_back(reinterpret_cast<const char*>(m.data.data()), m.data.size());
+    out.push_back({*m.connection, m.time, std::string(reinterpret_cast<const char*>(m.data.data()), m.data.size()), m.where});
   });
   return out;
 }
@@ -146,17 +152,16 @@ TEST(RosbagRecords, UncompressedAndBz2ChunksGiveTheSameMessages) {
                             msg_record(0, 7, 999999999, str("second"));
   for (const std::string comp : {"none", "bz2"}) {
     SCOPED_TRACE(comp);
-    std::vector<std::string> payload;
-    auto msgs = read_all(bag(chunk(inner, comp)), &payload);
+    auto msgs = read_all(bag(chunk(inner, comp)));
     ASSERT_EQ(msgs.size(), 3u);
-    EXPECT_EQ(msgs[0].connection->topic, "/a");
-    EXPECT_EQ(msgs[0].connection->type, "std_msgs/String");
-    EXPECT_EQ(msgs[0].connection->message_definition, "...");
+    EXPECT_EQ(msgs[0].conn.topic, "/a");
+    EXPECT_EQ(msgs[0].conn.type, "std_msgs/String");
+    EXPECT_EQ(msgs[0].conn.message_definition, "...");
     EXPECT_EQ(msgs[0].time.sec, 5u);
     EXPECT_EQ(msgs[0].time.nsec, 250u);
-    EXPECT_EQ(decode_string_msg(bytes(payload[0]), "w"), "hello");
-    EXPECT_EQ(msgs[1].connection->id, 3u);
-    EXPECT_EQ(payload[1], "\x01");
+    EXPECT_EQ(decode_string_msg(bytes(msgs[0].data), "w"), "hello");
+    EXPECT_EQ(msgs[1].conn.id, 3u);
+    EXPECT_EQ(msgs[1].data, "\x01");
     EXPECT_EQ(msgs[2].time.ns(), 7999999999);
     const std::string chunk_at = "t.bag: chunk at byte " + std::to_string(kBagMagic.size() + bag_header().size());
     EXPECT_NE(msgs[2].where.find(chunk_at + ", record at offset "), std::string::npos) << msgs[2].where;
