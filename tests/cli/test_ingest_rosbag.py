@@ -80,6 +80,9 @@ class RosbagEquivalence(CliTest):
             self.assertIn(b'"grasp_index":0', f["sequences/extra"][0])
 
     def test_sdh_lz4_bag_with_gap_rule_and_label_file_equals_csv(self):
+        probe = run("ingest", os.path.join(RB, "sdh.bag"), "-m", SDH_MAP, "-o", self.path("probe.h5"), "-q")
+        if probe.returncode != 0 and "without liblz4" in probe.stderr:
+            self.skipTest("grasp-ml built without liblz4 (liblz4-dev)")
         bag = self.ingest(os.path.join(RB, "sdh.bag"), SDH_MAP, "rec2", self.path("bag.h5"))
         csv = self.ingest(os.path.join(RB, "sdh.csv"), os.path.join(RB, "sdh_long_csv.json"), "rec2", self.path("csv.h5"))
         self.assertSameContent(bag, csv)

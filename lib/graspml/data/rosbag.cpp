@@ -646,7 +646,7 @@ RosbagMapping RosbagMapping::from_json(const json& j, const std::string& where) 
     m.align = choice<Alignment>(a, "method", where, "rosbag.align",
                                 {{"previous", Alignment::Previous}, {"nearest", Alignment::Nearest}}, m.align);
     m.max_skew = num_at(a, "max_skew", where, "rosbag.align", m.max_skew);
-    if (m.max_skew < 0) throw DataError(where, "rosbag.align.max_skew must be >= 0");
+    if (m.max_skew < 0 || m.max_skew > 1e6) throw DataError(where, "rosbag.align.max_skew must be 0 to 1e6 seconds");
     m.drop_unaligned = choice<bool>(a, "on_missing", where, "rosbag.align", {{"error", false}, {"drop", true}}, false);
   }
   if (j.contains("grasps")) {
@@ -658,7 +658,7 @@ RosbagMapping RosbagMapping::from_json(const json& j, const std::string& where) 
     if (m.begin_value == m.end_value) throw DataError(where, "rosbag.grasps.begin and .end must differ");
     m.drop_unterminated = choice<bool>(g, "unterminated", where, "rosbag.grasps", {{"error", false}, {"drop", true}}, false);
     m.gap = num_at(g, "gap", where, "rosbag.grasps", 0);
-    if (m.gap < 0) throw DataError(where, "rosbag.grasps.gap must be > 0 seconds");
+    if (m.gap < 0 || m.gap > 1e6) throw DataError(where, "rosbag.grasps.gap must be > 0 and at most 1e6 seconds");
     if (m.event_topic.empty() == (m.gap == 0))
       throw DataError(where, "rosbag.grasps needs exactly one of 'topic' (begin/end events) and 'gap' (seconds)");
     const double mf = num_at(g, "min_frames", where, "rosbag.grasps", 1);
@@ -783,6 +783,144 @@ bool is_integer_type(const std::string& t) {
   return k.count(t) > 0;
 }
 
+/// The cells of each of the topic's hand sensors from a TactileState message.
+void cells_from(const TactileState& msg, const TopicData& td, const HandSpec& hand, const std::string& where, Frame& f) {
+  for (std::size_t k = 0; k < td.hand_sensors.size(); ++k) {
+    const auto& spec = hand.sensors[td.hand_sensors[k]];
+    const ChannelFloat32* ch = nullptr;
+    for (const auto& s : msg.sensors)
+      if (s.name == td.ros_names[k]) ch = &s;
+    if (!ch) {
+      std::vector<std::string> have;
+      for (const auto& s : msg.sensors) have.push_back("'" + s.name + "'");
+      throw DataError(where, "no sensor named '" + td.ros_names[k] + "' (for hand sensor '" + spec.name +
+                                   "'); the message has: " + (have.empty() ? "none" : join(have)));
+    }
+    if (ch->values.size() != static_cast<std::size_t>(spec.reading_count()))
+      throw DataError(where, "sensor '" + ch->name + "' has " + std::to_string(ch->values.size()) +
+                                   " values, hand sensor '" + spec.name + "' needs " + std::to_string(spec.reading_count()) +
+                                   " (" + std::to_string(spec.rows) + "x" + std::to_string(spec.cols) + ")");
+    auto& cells = f.cells[k];
+    cells.assign(static_cast<std::size_t>(spec.taxel_count()), 0.0f);
+    for (std::size_t i = 0; i < ch->values.size(); ++i) {
+      if (!std::isfinite(ch->values[i]))
+        throw DataError(where, "sensor '" + ch->name + "' value " + std::to_string(i) + " is not finite");
+      const std::size_t cell = spec.layout.empty() ? i : static_cast<std::size_t>(spec.layout[i].first * spec.cols + spec.layout[i].second);
+      cells[cell] = ch->values[i];
+    }
+  }
+}
+
+/// The same from a schunk_sdh/TactileSensor message (matrices found by matrix_id).
+void cells_from(const TactileSensor& msg, const TopicData& td, const HandSpec& hand, const std::string& where, Frame& f) {
+  for (std::size_t k = 0; k < td.hand_sensors.size(); ++k) {
+    const auto& spec = hand.sensors[td.hand_sensors[k]];
+    const std::string id = td.spec->sensors.empty() ? std::to_string(k) : td.ros_names[k];
+    const TactileMatrix* mat = nullptr;
+    for (const auto& x : msg.tactile_matrix)
+      if (std::to_string(x.matrix_id) == id) mat = &x;
+    if (!mat)
+      throw DataError(where, "no tactile_matrix with matrix_id " + id + " (for hand sensor '" + spec.name + "'); the message has " +
+                                   std::to_string(msg.tactile_matrix.size()) + " matrices");
+    if (static_cast<std::size_t>(std::max(0, int{mat->cells_x})) * static_cast<std::size_t>(std::max(0, int{mat->cells_y})) !=
+            mat->tactile_array.size() || mat->cells_x < 0 || mat->cells_y < 0)
+      throw DataError(where, "matrix " + id + " is " + std::to_string(mat->cells_y) + "x" + std::to_string(mat->cells_x) +
+                                   " cells but holds " + std::to_string(mat->tactile_array.size()) + " values");
+    const bool fits = spec.layout.empty() ? (mat->cells_y == spec.rows && mat->cells_x == spec.cols)
+                                          : mat->tactile_array.size() == static_cast<std::size_t>(spec.reading_count());
+    if (!fits)
+      throw DataError(where, "matrix " + id + " is " + std::to_string(mat->cells_y) + " rows x " + std::to_string(mat->cells_x) +
+                                   " columns, hand sensor '" + spec.name + "' is " + std::to_string(spec.rows) + "x" +
+                                   std::to_string(spec.cols));
+    auto& cells = f.cells[k];
+    cells.assign(static_cast<std::size_t>(spec.taxel_count()), 0.0f);
+    for (std::size_t i = 0; i < mat->tactile_array.size(); ++i) {
+      const std::size_t cell = spec.layout.empty() ? i : static_cast<std::size_t>(spec.layout[i].first * spec.cols + spec.layout[i].second);
+      cells[cell] = static_cast<float>(mat->tactile_array[i]);
+    }
+  }
+}
+
+/// Grasp boundaries on the clock topic's frame times `ct` (sorted): begin/end
+/// events, the gap rule, or the whole bag (docs/rosbag.md).
+std::vector<Grasp> segment_grasps(const RosbagMapping& m, const std::vector<std::int64_t>& ct,
+                                  const std::vector<Event>& events, const std::string& name) {
+  std::vector<Grasp> grasps;
+  if (!m.event_topic.empty()) {
+    std::optional<std::int64_t> open;
+    for (const auto& e : events) {
+      if (e.begin) {
+        if (open) throw DataError(e.where, "grasp begin at " + fmt_time(e.t) + " while the grasp begun at " + fmt_time(*open) + " is open");
+        open = e.t;
+      } else {
+        if (!open) throw DataError(e.where, "grasp end at " + fmt_time(e.t) + " without a begin");
+        grasps.push_back({*open, e.t});
+        open.reset();
+      }
+    }
+    if (open && !m.drop_unterminated)
+      throw DataError(name, "the grasp begun at " + fmt_time(*open) +
+                                " never ends (set rosbag.grasps.unterminated to \"drop\" to leave it out)");
+    for (std::size_t g = 0; g < grasps.size(); ++g) {
+      grasps[g].first = static_cast<std::size_t>(std::lower_bound(ct.begin(), ct.end(), grasps[g].begin) - ct.begin());
+      grasps[g].last = static_cast<std::size_t>(std::upper_bound(ct.begin(), ct.end(), grasps[g].end) - ct.begin());
+      if (grasps[g].first == grasps[g].last)
+        throw DataError(name, "grasp " + std::to_string(g) + " (" + fmt_time(grasps[g].begin) + " to " + fmt_time(grasps[g].end) +
+                                  ") has no frame on '" + m.clock + "' (do header stamps and bag times share a clock? try \"time\": \"bag\")");
+    }
+  } else if (m.gap > 0) {
+    const std::int64_t gap = static_cast<std::int64_t>(std::llround(m.gap * 1e9));
+    std::size_t first = 0;
+    for (std::size_t i = 1; i <= ct.size(); ++i)
+      if (i == ct.size() || ct[i] - ct[i - 1] > gap) {
+        grasps.push_back({ct[first], ct[i - 1], first, i});
+        first = i;
+      }
+  } else {
+    grasps.push_back({ct.front(), ct.back(), 0, ct.size()});
+  }
+  return grasps;
+}
+
+/// Labels and per-grasp metadata from the side CSV grasp_index,label[,object,object_class,strategy].
+void read_label_file(const RosbagMapping& m, const std::string& name, std::size_t n_grasps, std::vector<Label>& glabel,
+                     std::vector<std::map<std::string, std::string>>& gmeta) {
+  const std::filesystem::path bag(name);
+  std::string dir = bag.parent_path().string();
+  const std::string path = substitute(m.label_file, {{"bag_dir", dir.empty() ? "." : dir}, {"bag_stem", bag.stem().string()}});
+  std::ifstream lf(path, std::ios::binary);
+  if (!lf) throw IoError(path + ": cannot open label file: " + std::strerror(errno));
+  CsvReader csv(lf, path);
+  std::vector<std::string> header, f;
+  if (!csv.next(header)) throw DataError(path + ":1", "empty label file, expected a header grasp_index,label[,object,object_class,strategy]");
+  int gi = -1, li = -1;
+  std::map<std::string, int> meta;
+  for (std::size_t i = 0; i < header.size(); ++i) {
+    if (header[i] == "grasp_index") gi = static_cast<int>(i);
+    else if (header[i] == "label") li = static_cast<int>(i);
+    else if (header[i] == "object" || header[i] == "object_class" || header[i] == "strategy") meta[header[i]] = static_cast<int>(i);
+    else throw DataError(path + ":1", "unknown column '" + header[i] + "' (expected grasp_index, label, object, object_class, strategy)");
+  }
+  if (gi < 0 || li < 0) throw DataError(path + ":1", "header needs columns grasp_index and label");
+  std::set<std::size_t> seen;
+  while (csv.next(f)) {
+    const std::string where = csv.where();
+    if (f.size() != header.size())
+      throw DataError(where, std::to_string(f.size()) + " fields, the header has " + std::to_string(header.size()));
+    double idx;
+    if (!parse_finite(f[static_cast<std::size_t>(gi)], &idx) || idx < 0 || idx != std::floor(idx) || idx >= 1e15)
+      throw DataError(where, "grasp_index '" + f[static_cast<std::size_t>(gi)] + "' is not an integer >= 0");
+    const auto g = static_cast<std::size_t>(idx);
+    if (g >= n_grasps)
+      throw DataError(where, "grasp_index " + std::to_string(g) + " but the bag has " + std::to_string(n_grasps) + " grasps");
+    if (!seen.insert(g).second) throw DataError(where, "grasp_index " + std::to_string(g) + " appears twice");
+    auto l = parse_label(f[static_cast<std::size_t>(li)]);
+    if (!l) throw DataError(where, "unknown label '" + f[static_cast<std::size_t>(li)] + "' (expected stable, unstable or unlabelled; 1, 0 or -1)");
+    glabel[g] = *l;
+    for (const auto& [k, col] : meta) gmeta[g][k] = f[static_cast<std::size_t>(col)];
+  }
+}
+
 }  // namespace
 
 void ingest_rosbag(std::istream& in, const std::string& name, const HandSpec& hand, const RosbagMapping& m,
@@ -883,59 +1021,11 @@ void ingest_rosbag(std::istream& in, const std::string& name, const HandSpec& ha
       if (layout == TactileLayout::TactileState) {
         const TactileState msg = decode_tactile_state(r.data, r.where);
         f.t = stamp_of(msg.header, r);
-        for (std::size_t k = 0; k < td.hand_sensors.size(); ++k) {
-          const auto& spec = hand.sensors[td.hand_sensors[k]];
-          const ChannelFloat32* ch = nullptr;
-          for (const auto& s : msg.sensors)
-            if (s.name == td.ros_names[k]) ch = &s;
-          if (!ch) {
-            std::vector<std::string> have;
-            for (const auto& s : msg.sensors) have.push_back("'" + s.name + "'");
-            throw DataError(r.where, "no sensor named '" + td.ros_names[k] + "' (for hand sensor '" + spec.name +
-                                         "'); the message has: " + (have.empty() ? "none" : join(have)));
-          }
-          if (ch->values.size() != static_cast<std::size_t>(spec.reading_count()))
-            throw DataError(r.where, "sensor '" + ch->name + "' has " + std::to_string(ch->values.size()) +
-                                         " values, hand sensor '" + spec.name + "' needs " + std::to_string(spec.reading_count()) +
-                                         " (" + std::to_string(spec.rows) + "x" + std::to_string(spec.cols) + ")");
-          auto& cells = f.cells[k];
-          cells.assign(static_cast<std::size_t>(spec.taxel_count()), 0.0f);
-          for (std::size_t i = 0; i < ch->values.size(); ++i) {
-            if (!std::isfinite(ch->values[i]))
-              throw DataError(r.where, "sensor '" + ch->name + "' value " + std::to_string(i) + " is not finite");
-            const std::size_t cell = spec.layout.empty() ? i : static_cast<std::size_t>(spec.layout[i].first * spec.cols + spec.layout[i].second);
-            cells[cell] = ch->values[i];
-          }
-        }
+        cells_from(msg, td, hand, r.where, f);
       } else {
         const TactileSensor msg = decode_tactile_sensor(r.data, r.where);
         f.t = stamp_of(msg.header, r);
-        for (std::size_t k = 0; k < td.hand_sensors.size(); ++k) {
-          const auto& spec = hand.sensors[td.hand_sensors[k]];
-          const std::string id = td.spec->sensors.empty() ? std::to_string(k) : td.ros_names[k];
-          const TactileMatrix* mat = nullptr;
-          for (const auto& x : msg.tactile_matrix)
-            if (std::to_string(x.matrix_id) == id) mat = &x;
-          if (!mat)
-            throw DataError(r.where, "no tactile_matrix with matrix_id " + id + " (for hand sensor '" + spec.name + "'); the message has " +
-                                         std::to_string(msg.tactile_matrix.size()) + " matrices");
-          if (static_cast<std::size_t>(std::max(0, int{mat->cells_x})) * static_cast<std::size_t>(std::max(0, int{mat->cells_y})) !=
-                  mat->tactile_array.size() || mat->cells_x < 0 || mat->cells_y < 0)
-            throw DataError(r.where, "matrix " + id + " is " + std::to_string(mat->cells_y) + "x" + std::to_string(mat->cells_x) +
-                                         " cells but holds " + std::to_string(mat->tactile_array.size()) + " values");
-          const bool fits = spec.layout.empty() ? (mat->cells_y == spec.rows && mat->cells_x == spec.cols)
-                                                : mat->tactile_array.size() == static_cast<std::size_t>(spec.reading_count());
-          if (!fits)
-            throw DataError(r.where, "matrix " + id + " is " + std::to_string(mat->cells_y) + " rows x " + std::to_string(mat->cells_x) +
-                                         " columns, hand sensor '" + spec.name + "' is " + std::to_string(spec.rows) + "x" +
-                                         std::to_string(spec.cols));
-          auto& cells = f.cells[k];
-          cells.assign(static_cast<std::size_t>(spec.taxel_count()), 0.0f);
-          for (std::size_t i = 0; i < mat->tactile_array.size(); ++i) {
-            const std::size_t cell = spec.layout.empty() ? i : static_cast<std::size_t>(spec.layout[i].first * spec.cols + spec.layout[i].second);
-            cells[cell] = static_cast<float>(mat->tactile_array[i]);
-          }
-        }
+        cells_from(msg, td, hand, r.where, f);
       }
       td.frames.push_back(std::move(f));
       return;
@@ -946,7 +1036,7 @@ void ingest_rosbag(std::istream& in, const std::string& name, const HandSpec& ha
       const std::vector<double>& vals = m.joint_field == "position" ? msg.position
                                         : m.joint_field == "velocity" ? msg.velocity : msg.effort;
       const std::int64_t t = stamp_of(msg.header, r);
-      bool any = false;
+      // Names not mapped are skipped: several publishers may share the topic.
       for (std::size_t i = 0; i < msg.name.size(); ++i) {
         auto it = joint_of_ros.find(msg.name[i]);
         if (it == joint_of_ros.end()) continue;
@@ -958,9 +1048,7 @@ void ingest_rosbag(std::istream& in, const std::string& name, const HandSpec& ha
           throw DataError(r.where, "joint '" + msg.name[i] + "' " + m.joint_field + " is not a finite float");
         joints[it->second].t.push_back(t);
         joints[it->second].v.push_back(static_cast<float>(v));
-        any = true;
       }
-      (void)any;  // JointState messages of other joints (several publishers on one topic) are fine
       return;
     }
     const bool is_event = c.topic == m.event_topic, is_label = c.topic == m.label_topic;
@@ -1027,90 +1115,22 @@ void ingest_rosbag(std::istream& in, const std::string& name, const HandSpec& ha
   if (clock.frames.empty()) throw DataError(name, "clock topic '" + m.clock + "' has no messages");
 
   // --- grasp boundaries on the clock topic's frames
-  std::vector<Grasp> grasps;
-  const auto& ct = clock.times;
-  if (!m.event_topic.empty()) {
-    std::optional<std::int64_t> open;
-    for (const auto& e : events) {
-      if (e.begin) {
-        if (open) throw DataError(e.where, "grasp begin at " + fmt_time(e.t) + " while the grasp begun at " + fmt_time(*open) + " is open");
-        open = e.t;
-      } else {
-        if (!open) throw DataError(e.where, "grasp end at " + fmt_time(e.t) + " without a begin");
-        grasps.push_back({*open, e.t});
-        open.reset();
-      }
-    }
-    if (open && !m.drop_unterminated)
-      throw DataError(name, "the grasp begun at " + fmt_time(*open) +
-                                " never ends (set rosbag.grasps.unterminated to \"drop\" to leave it out)");
-    for (std::size_t g = 0; g < grasps.size(); ++g) {
-      grasps[g].first = static_cast<std::size_t>(std::lower_bound(ct.begin(), ct.end(), grasps[g].begin) - ct.begin());
-      grasps[g].last = static_cast<std::size_t>(std::upper_bound(ct.begin(), ct.end(), grasps[g].end) - ct.begin());
-      if (grasps[g].first == grasps[g].last)
-        throw DataError(name, "grasp " + std::to_string(g) + " (" + fmt_time(grasps[g].begin) + " to " + fmt_time(grasps[g].end) +
-                                  ") has no frame on '" + m.clock + "' (do header stamps and bag times share a clock? try \"time\": \"bag\")");
-    }
-  } else if (m.gap > 0) {
-    const std::int64_t gap = static_cast<std::int64_t>(std::llround(m.gap * 1e9));
-    std::size_t first = 0;
-    for (std::size_t i = 1; i <= ct.size(); ++i)
-      if (i == ct.size() || ct[i] - ct[i - 1] > gap) {
-        grasps.push_back({ct[first], ct[i - 1], first, i});
-        first = i;
-      }
-  } else {
-    grasps.push_back({ct.front(), ct.back(), 0, ct.size()});
-  }
+  const std::vector<Grasp> grasps = segment_grasps(m, clock.times, events, name);
   if (grasps.empty()) throw DataError(name, "no grasp in the bag (no begin/end pair on '" + m.event_topic + "')");
 
   // --- labels and per-grasp metadata
   std::vector<Label> glabel(grasps.size(), Label::Unlabelled);
   std::vector<std::map<std::string, std::string>> gmeta(grasps.size());
   for (const auto& l : labels) {
-    // An operator labels a grasp after it (lift test): the last grasp begun by then.
+    // The operator labels a grasp after its lift test (thesis 4.5.1), i.e.
+    // after its end: the label belongs to the last grasp begun by then.
     std::size_t g = grasps.size();
     for (std::size_t k = 0; k < grasps.size(); ++k)
       if (grasps[k].begin <= l.t) g = k;
     if (g == grasps.size()) throw DataError(l.where, "label at " + fmt_time(l.t) + " comes before the first grasp");
     glabel[g] = l.label;
   }
-  if (!m.label_file.empty()) {
-    const std::filesystem::path bag(name);
-    std::string dir = bag.parent_path().string();
-    const std::string path = substitute(m.label_file, {{"bag_dir", dir.empty() ? "." : dir}, {"bag_stem", bag.stem().string()}});
-    std::ifstream lf(path, std::ios::binary);
-    if (!lf) throw IoError(path + ": cannot open label file: " + std::strerror(errno));
-    CsvReader csv(lf, path);
-    std::vector<std::string> header, f;
-    if (!csv.next(header)) throw DataError(path + ":1", "empty label file, expected a header grasp_index,label[,object,object_class,strategy]");
-    int gi = -1, li = -1;
-    std::map<std::string, int> meta;
-    for (std::size_t i = 0; i < header.size(); ++i) {
-      if (header[i] == "grasp_index") gi = static_cast<int>(i);
-      else if (header[i] == "label") li = static_cast<int>(i);
-      else if (header[i] == "object" || header[i] == "object_class" || header[i] == "strategy") meta[header[i]] = static_cast<int>(i);
-      else throw DataError(path + ":1", "unknown column '" + header[i] + "' (expected grasp_index, label, object, object_class, strategy)");
-    }
-    if (gi < 0 || li < 0) throw DataError(path + ":1", "header needs columns grasp_index and label");
-    std::set<std::size_t> seen;
-    while (csv.next(f)) {
-      const std::string where = csv.where();
-      if (f.size() != header.size())
-        throw DataError(where, std::to_string(f.size()) + " fields, the header has " + std::to_string(header.size()));
-      double idx;
-      if (!parse_finite(f[static_cast<std::size_t>(gi)], &idx) || idx < 0 || idx != std::floor(idx) || idx >= 1e15)
-        throw DataError(where, "grasp_index '" + f[static_cast<std::size_t>(gi)] + "' is not an integer >= 0");
-      const auto g = static_cast<std::size_t>(idx);
-      if (g >= grasps.size())
-        throw DataError(where, "grasp_index " + std::to_string(g) + " but the bag has " + std::to_string(grasps.size()) + " grasps");
-      if (!seen.insert(g).second) throw DataError(where, "grasp_index " + std::to_string(g) + " appears twice");
-      auto l = parse_label(f[static_cast<std::size_t>(li)]);
-      if (!l) throw DataError(where, "unknown label '" + f[static_cast<std::size_t>(li)] + "' (expected stable, unstable or unlabelled; 1, 0 or -1)");
-      glabel[g] = *l;
-      for (const auto& [k, col] : meta) gmeta[g][k] = f[static_cast<std::size_t>(col)];
-    }
-  }
+  if (!m.label_file.empty()) read_label_file(m, name, grasps.size(), glabel, gmeta);
 
   // --- assemble, aligning the other topics and the joints to each clock frame
   std::vector<GraspSequence> out;
