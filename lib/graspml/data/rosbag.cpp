@@ -89,8 +89,10 @@ std::vector<std::uint8_t> inflate_chunk(const std::string& compression, std::uin
     return out;
   }
   const std::size_t cap = static_cast<std::size_t>(size) + 1;  // one spare byte detects overlong output
+  // First guess 16x the compressed size (tactile chunks inflate 3-20x), then
+  // doubling: a corrupt size field costs no more memory than the data make.
   auto grow = [&](std::size_t produced) {
-    out.resize(std::min(cap, std::max<std::size_t>(produced * 2, 64 * 1024)));
+    out.resize(std::min(cap, std::max<std::size_t>({produced * 2, 64 * 1024, produced == 0 ? data.size() * 16 : 0})));
   };
   std::size_t produced = 0;
   if (compression == "bz2") {
