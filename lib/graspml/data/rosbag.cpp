@@ -242,7 +242,8 @@ void BagReader::for_each_message(const std::function<void(const MessageRecord&)>
       const std::uint32_t n = le32(b);
       if (n > size_ - pos_)
         throw DataError(where, std::string("truncated record: ") + what + " length " + std::to_string(n) +
-                                   " but only " + std::to_string(size_ - pos_) + " bytes left in the file");
+                                   " but only " + std::to_string(size_ - pos_) +
+                                   " bytes left in the file (rosbag reindex recovers a bag whose recording was cut)");
       return n;
     };
     header.resize(length("header"));
