@@ -16,6 +16,7 @@ struct EvalCliOptions {
   eval::EvalOptions o;
   std::vector<std::string> positional;
   std::string names, sizes, shard;
+  std::string train_sessions, test_sessions, compensate;  // comma lists (drift, issue #14)
   int folds = 0;
   std::uint64_t seed = 0;
   bool seed_given = false;
@@ -78,6 +79,9 @@ void run_eval_cli(EvalCliOptions& c) {
       }
     }
   if (!c.shard.empty()) std::tie(o.shard_k, o.shard_n) = eval::parse_shard(c.shard);
+  o.train_sessions = split_commas(c.train_sessions);
+  o.test_sessions = split_commas(c.test_sessions);
+  o.compensations = split_commas(c.compensate);
   if (c.folds) o.folds = c.folds;
   if (c.seed_given) o.seed = c.seed;
   if (c.max_samples) o.max_samples = c.max_samples;
@@ -112,6 +116,7 @@ void register_eval(CLI::App& parent) {
       "  grasp-ml eval objects.h5 --features moments -c adaboost --protocol loo --group object   (Table 4.7)\n"
       "  grasp-ml eval cyl.h5 --protocol train-test --test box.h5 cone.h5 -f moments -c adaboost (Table 4.8)\n"
       "  grasp-ml eval real.h5 --protocol train-test --group session --train-on day1   (cross-session)\n"
+      "  grasp-ml eval s.h5 --train-sessions s1 --test-sessions s2 --compensate none,baseline+robust,session\n"
       "  grasp-ml eval obj.h5 --protocol curve --sizes 50,100,150,200 -f moments -c adaboost  (Table 4.6)\n"
       "  grasp-ml eval sim.h5 --protocol hierarchy --level root --level object_class --level object_class,strategy\n"
       "  grasp-ml eval --data D*.h5 --shard 3/8 -o out/ && grasp-ml eval merge out/shard-*.json -o final/\n"
@@ -128,6 +133,13 @@ void register_eval(CLI::App& parent) {
   cmd->add_option("--seed", c->seed, "seed of balancing, folds and training")->each([c](const std::string&) { c->seed_given = true; });
   cmd->add_option("--group", c->o.group, "group column for loo / train-test (object, object_class, strategy, session)");
   cmd->add_option("--train-on", c->o.train_on, "train-test by group: the value to train on");
+  cmd->add_option("--test-on", c->o.test_on, "train-test by group: the value(s) to test on (default: every other)");
+  cmd->add_option("--train-sessions", c->train_sessions, "cross-session: train on these sessions (comma list; Table 4.16)");
+  cmd->add_option("--test-sessions", c->test_sessions, "cross-session: test on these sessions (default: every other)");
+  cmd->add_flag("--leave-one-session-out", c->o.leave_one_session_out, "train on all other sessions, test on each");
+  cmd->add_option("--compensate", c->compensate,
+                  "drift compensations to compare, one row each: none,baseline,robust,session (+ combines; "
+                  "session is transductive); docs/drift.md");
   cmd->add_option("--test", c->o.test_data, "train-test by files: test files (one training file in --data)");
   cmd->add_option("--sizes", c->sizes, "curve: balanced training-set sizes, e.g. 50,100,150,200");
   cmd->add_option("--level", c->o.levels, "hierarchy: group keys of one level (root, object_class, object_class,strategy)");

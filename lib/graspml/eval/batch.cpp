@@ -16,6 +16,7 @@
 #include "graspml/eval/report.hpp"
 #include "graspml/eval/splits.hpp"
 #include "graspml/eval/stats.hpp"
+#include "graspml/features/compensation.hpp"
 #include "graspml/features/extract_file.hpp"
 #include "graspml/features/spec.hpp"
 #include "graspml/learn/blob.hpp"
@@ -96,6 +97,29 @@ json build_config(const EvalOptions& opt) {
   util::apply_overrides(cfg, to_eval);
   // Command-line options override the file.
   if (!opt.protocol.empty()) cfg["protocol"] = opt.protocol;
+  EvalOptions o2 = opt;  // the cross-session shorthands expand into protocol options
+  if (!opt.train_sessions.empty() || !opt.test_sessions.empty() || opt.leave_one_session_out) {
+    if (!opt.train_sessions.empty() && opt.leave_one_session_out)
+      throw UsageError("give either --train-sessions/--test-sessions or --leave-one-session-out, not both");
+    if (opt.train_sessions.empty() && !opt.test_sessions.empty())
+      throw UsageError("--test-sessions needs --train-sessions (the sessions to train on)");
+    const std::string want = opt.leave_one_session_out ? "loo" : "train-test";
+    if (!opt.protocol.empty() && opt.protocol != want)
+      throw UsageError("--protocol " + opt.protocol + " conflicts with the cross-session option (protocol " + want + ")");
+    if (!opt.group.empty() && opt.group != "session")
+      throw UsageError("--group " + opt.group + " conflicts with the cross-session option (group session)");
+    if (!opt.test_data.empty()) throw UsageError("--test FILES cannot be combined with the cross-session options");
+    cfg["protocol"] = want;
+    o2.group = "session";
+    auto join = [](const std::vector<std::string>& v) {
+      std::string s;
+      for (const auto& x : v) s += (s.empty() ? "" : ",") + x;
+      return s;
+    };
+    o2.train_on = join(opt.train_sessions);
+    o2.test_on = join(opt.test_sessions);
+  }
+  for (const auto& c : opt.compensations) features::Compensation::parse_list(c, {});  // UsageError for a bad name
   if (opt.folds) cfg["folds"] = *opt.folds;
   if (opt.seed) cfg["seed"] = *opt.seed;
   if (!opt.features.empty()) cfg["features"] = opt.features;
@@ -139,13 +163,14 @@ json build_config(const EvalOptions& opt) {
 
   // Protocol-specific options.
   json p = {{"name", proto}};
-  if (!opt.group.empty()) p["group"] = opt.group;
-  if (!opt.train_on.empty()) p["train_on"] = opt.train_on;
+  if (!o2.group.empty()) p["group"] = o2.group;
+  if (!o2.train_on.empty()) p["train_on"] = o2.train_on;
+  if (!opt.test_on.empty() || !o2.test_on.empty()) p["test_on"] = o2.test_on.empty() ? opt.test_on : o2.test_on;
   if (!opt.sizes.empty()) p["sizes"] = opt.sizes;
   if (!opt.levels.empty()) p["levels"] = opt.levels;
   if (!opt.where.empty()) p["where"] = opt.where;
   if (opt.max_samples) p["max_samples"] = *opt.max_samples;
-  if (proto == "loo" && opt.group.empty())
+  if (proto == "loo" && o2.group.empty())
     throw UsageError("--protocol loo needs --group COLUMN (e.g. --group object: train on all other objects)");
   if (proto == "curve" && opt.sizes.empty())
     throw UsageError("--protocol curve needs --sizes, e.g. --sizes 50,100,150,200 (Table 4.6)");
@@ -155,7 +180,7 @@ json build_config(const EvalOptions& opt) {
     throw UsageError("--protocol hierarchy needs --level KEYS per level, e.g. --level root --level object_class "
                      "--level object_class,strategy (Table 4.9)");
   if (proto == "train-test") {
-    if (opt.test_data.empty() && (opt.group.empty() || opt.train_on.empty()))
+    if (opt.test_data.empty() && (o2.group.empty() || o2.train_on.empty()))
       throw UsageError("--protocol train-test needs --test FILES (train on --data, test on each), or --group COLUMN "
                        "--train-on VALUE (train on one group, test on each other)");
     if (!opt.test_data.empty() && opt.data.size() != 1)
@@ -442,13 +467,37 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
           add(std::move(u));
         }
       } else {
+        // One or more training values (comma-separated: e.g. sessions s1,s2).
         const std::string tr = p.at("train_on").get<std::string>();
-        if (!bal.count(tr))
-          throw DataError(d.path + ":/groups/" + gcol, "no samples with " + gcol + "=" + tr + " to train on");
-        for (const auto& v : values) {
-          if (v == tr) continue;
+        const std::vector<std::string> trv = split_list(tr);
+        std::vector<std::size_t> train_rows;
+        for (const auto& t : trv) {
+          if (!bal.count(t))
+            throw DataError(d.path + ":/groups/" + gcol, "no samples with " + gcol + "=" + t + " to train on (values: " +
+                                                             [&] {
+                                                               std::string a;
+                                                               for (const auto& v : values) a += (a.empty() ? "" : ", ") + v;
+                                                               return a;
+                                                             }() + ")");
+          train_rows.insert(train_rows.end(), bal[t].begin(), bal[t].end());
+        }
+        std::sort(train_rows.begin(), train_rows.end());
+        std::vector<std::string> tests;
+        if (p.contains("test_on") && !p["test_on"].get<std::string>().empty()) {
+          tests = split_list(p["test_on"].get<std::string>());
+          for (const auto& v : tests) {
+            if (!bal.count(v))
+              throw DataError(d.path + ":/groups/" + gcol, "no samples with " + gcol + "=" + v + " to test on");
+            if (std::find(trv.begin(), trv.end(), v) != trv.end())
+              throw UsageError(gcol + " '" + v + "' is both a training and a test value");
+          }
+        } else {
+          for (const auto& v : values)
+            if (std::find(trv.begin(), trv.end(), v) == trv.end()) tests.push_back(v);
+        }
+        for (const auto& v : tests) {
           Unit u;
-          u.splits = {Split{bal[tr], bal[v]}};
+          u.splits = {Split{train_rows, bal[v]}};
           u.info.part = gcol + "=" + tr + " -> " + v;
           json key = base;
           key["group"] = gcol;
@@ -678,22 +727,70 @@ Prepared prepare(const EvalOptions& opt) {
   std::vector<Loaded>& ds = P.ds;
   json& data_j = P.data_j;
   data_j = json::array();
-  for (std::size_t i = 0; i < opt.data.size(); ++i) {
-    Loaded d = load_data(real_path(opt.data[i]), cfg["feature_spec"], extract_reps, opt.threads);
-    d.name = names[i];
-    if (opt.data[i] == "-") d.path = "-";
-    data_j.push_back({{"name", d.name}, {"path", opt.data[i]}, {"kind", d.kind}, {"hash", d.hash}, {"rows", d.t.rows()}});
-    ds.push_back(std::move(d));
-  }
-  if (!opt.test_data.empty()) {
-    Loaded& tr = ds[0];
-    tr.parts.push_back({tr.name, {0, tr.t.rows()}});
-    for (const auto& tp : opt.test_data) {
-      Loaded te = load_data(real_path(tp), cfg["feature_spec"], extract_reps, opt.threads);
-      te.path = tp;
-      const std::string tn = stem_of(tp);
-      data_j.push_back({{"name", tn}, {"path", tp}, {"kind", te.kind}, {"hash", te.hash}, {"rows", te.t.rows()}, {"role", "test"}});
-      append_table(tr, te, tn);
+  // Compensation variants (issue #14): each data set once per compensation.
+  std::vector<std::string> comps = opt.compensations;
+  const bool variants = !comps.empty();
+  if (!variants) comps = {""};
+  std::string stdin_real;
+  auto path_once = [&](const std::string& p) {
+    if (p != "-") return p;
+    if (stdin_real.empty()) stdin_real = real_path(p);
+    return stdin_real;
+  };
+  for (const auto& cname : comps) {
+    const features::Compensation base =
+        features::Compensation::from_json(cfg["feature_spec"].value("compensation", json::object()));
+    const features::Compensation comp = variants ? features::Compensation::parse_list(cname, base) : base;
+    json fspec = cfg["feature_spec"];
+    if (variants) {
+      fspec["compensation"] = comp.to_json();
+      fspec["compensation"]["session_standardize"] = false;  // applied to the table below
+    }
+    const std::string tag = comp.name() == "session" || comp.session_standardize
+                                ? std::string(" (") + comp.name() + ", transductive)"
+                                : " (" + comp.name() + ")";
+    auto load_one = [&](const std::string& path) {
+      Loaded d = load_data(path_once(path), fspec, extract_reps, opt.threads);
+      if (variants) {
+        const features::Compensation have = features::Compensation::from_json(d.t.spec.value("compensation", json()));
+        if (d.kind == "features" && (have.baseline != comp.baseline || have.normalise != comp.normalise))
+          throw UsageError(path + " is a features.h5: compensation '" + comp.name() +
+                           "' changes the frames at extraction; give the grasps.h5 (or a features.h5 extracted "
+                           "with that compensation)");
+      }
+      return d;
+    };
+    for (std::size_t i = 0; i < opt.data.size(); ++i) {
+      Loaded d = load_one(opt.data[i]);
+      d.name = names[i] + (variants ? tag : "");
+      if (opt.data[i] == "-") d.path = "-";
+      json dj = {{"name", d.name}, {"path", opt.data[i]}, {"kind", d.kind}, {"hash", d.hash}, {"rows", d.t.rows()}};
+      if (variants) dj["compensation"] = comp.name();
+      if (comp.session_standardize) dj["transductive"] = true;
+      data_j.push_back(dj);
+      if (!opt.test_data.empty()) {
+        d.parts.push_back({d.name, {0, d.t.rows()}});
+        for (const auto& tp : opt.test_data) {
+          Loaded te = load_one(tp);
+          te.path = tp;
+          const std::string tn = stem_of(tp);
+          json tj = {{"name", tn}, {"path", tp}, {"kind", te.kind}, {"hash", te.hash}, {"rows", te.t.rows()}, {"role", "test"}};
+          if (variants) tj["compensation"] = comp.name();
+          data_j.push_back(tj);
+          append_table(d, te, tn);
+        }
+      }
+      if (comp.session_standardize) {
+        // Transductive: every session's tactile columns standardised on all of
+        // that session's rows (labels unused), the same for every fold.
+        std::vector<std::string> ses(d.t.rows());
+        auto it = d.t.groups.find("session");
+        if (it != d.t.groups.end() && it->second.size() == d.t.rows()) ses = it->second;
+        features::SessionStandardizer st;
+        d.t.X = st.fit_transform(d.t.X, d.t.feature_names, ses);
+        d.t.spec["compensation"] = comp.to_json();
+      }
+      ds.push_back(std::move(d));
     }
   }
   // Feature list: "all" = every representation present in some input.

@@ -25,7 +25,17 @@ struct EvalOptions {
   std::optional<int> folds;
   std::optional<std::uint64_t> seed;
   std::string group;                   ///< loo / train-test: group column (object, session, ...)
-  std::string train_on;                ///< train-test by group: the training value
+  std::string train_on;                ///< train-test by group: the training value(s), comma-separated
+  std::string test_on;                 ///< train-test by group: the test value(s); "" = every other value
+  /// Cross-session protocols (issue #14, Table 4.16): train on these sessions and
+  /// test on those (train-test with group "session"), or leave one session out.
+  std::vector<std::string> train_sessions, test_sessions;
+  bool leave_one_session_out = false;
+  /// Drift compensations to compare, one evaluation row each (features/compensation.hpp
+  /// names: none, baseline, robust, robust-sensor, session, combined with '+').
+  /// Empty = the data as given. "session" is transductive (fitted on each
+  /// session's unlabelled rows) and marked so in the row names.
+  std::vector<std::string> compensations;
   std::vector<std::size_t> sizes;      ///< curve: balanced training-set sizes (Table 4.6)
   std::vector<std::string> levels;     ///< hierarchy: group keys per level, "" = root (Table 4.9)
   std::vector<std::string> where;      ///< "column=value" row filters applied first

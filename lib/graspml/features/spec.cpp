@@ -145,7 +145,7 @@ json ExtractSpec::default_json() { return util::load_json_file(util::config_path
 ExtractSpec ExtractSpec::from_json(const json& j) {
   if (!j.is_object()) throw UsageError("features spec must be a JSON object");
   check_keys(j, {"version", "representations", "joints", "sensors", "samples", "histogram", "partition", "lbp", "pca",
-                 "normalise", "per_feature_rate"},
+                 "normalise", "per_feature_rate", "compensation"},
              "");  // per_feature_rate: options of `extract --per-feature-rate`, not part of the spec
   const int version = get<int>(j, "version", "", kSpecVersion);
   if (version < 1 || version > kSpecVersion)
@@ -209,6 +209,7 @@ ExtractSpec ExtractSpec::from_json(const json& j) {
   // A variance fraction, when given, takes precedence over the count.
   s.pca = var > 0 ? PcaSize::fraction(var) : PcaSize::count(comps);
   if (j.contains("normalise")) s.normalise = j["normalise"];
+  if (j.contains("compensation")) s.compensation = Compensation::from_json(j["compensation"]);
   if (s.hist_bins < 1) throw UsageError("histogram.bins must be >= 1, got " + std::to_string(s.hist_bins));
   if (!(s.hist_full_scale >= 0)) throw UsageError("histogram.full_scale must be >= 0 (0 = from the hand spec)");
   if (s.part_rows < 1 || s.part_cols < 1) throw UsageError("partition.rows and partition.cols must be >= 1");
@@ -232,6 +233,7 @@ json ExtractSpec::to_json() const {
   j["lbp"] = {{"points", lbp_points}, {"radius", lbp_radius}};
   j["pca"] = {{"components", pca.components}, {"variance", pca.variance_fraction}};
   j["normalise"] = normalise;
+  if (compensation.any()) j["compensation"] = compensation.to_json();
   return j;
 }
 
@@ -337,19 +339,35 @@ Extractor::Extractor(const data::HandSpec& hand, const ExtractSpec& spec)
 }
 
 void Extractor::extract(const data::GraspSequence& seq, std::size_t t, float* out) const {
+  extract(seq, t, out, nullptr);
+}
+
+void Extractor::extract(const data::GraspSequence& seq, std::size_t t, float* out, const BaselineTracker* baseline) const {
   float* p = out;
+  // Drift compensation (tare, gain normalisation) changes the frames before
+  // any representation sees them; sensors_[i] -> comp[i].
+  const bool comp = spec_.compensation.frames();
+  std::vector<std::vector<float>> cf;
+  if (comp) compensate_frames(hand_, seq, t, sensors_, spec_.compensation, baseline, cf);
+  auto frame_of = [&](std::size_t i) -> Frame {
+    const std::size_t s = sensors_[i];
+    if (!comp) return seq.frame(hand_, s, t);
+    return Frame(cf[i].data(), hand_.sensors[s].rows, hand_.sensors[s].cols);
+  };
+  // Normalised images lie in [0, 1] (a share of the total): histogram over that.
+  const bool unit_scale = spec_.compensation.normalise != GainNormalise::None;
   for (const auto& rep : spec_.representations) {
     if (rep == "lbp") {
       std::vector<Frame> frames;
       frames.reserve(sensors_.size());
-      for (std::size_t s : sensors_) frames.push_back(seq.frame(hand_, s, t));
+      for (std::size_t i = 0; i < sensors_.size(); ++i) frames.push_back(frame_of(i));
       lbp_->histogram(frames, p);
       p += spec_.lbp_points * (spec_.lbp_points - 1) + 3;
       continue;
     }
-    for (std::size_t s : sensors_) {
-      const auto& sen = hand_.sensors[s];
-      const Frame f = seq.frame(hand_, s, t);
+    for (std::size_t i = 0; i < sensors_.size(); ++i) {
+      const auto& sen = hand_.sensors[sensors_[i]];
+      const Frame f = frame_of(i);
       if (rep == "raw" || rep == "pca") {
         std::copy(f.data(), f.data() + sen.taxel_count(), p);
         p += sen.taxel_count();
@@ -357,7 +375,7 @@ void Extractor::extract(const data::GraspSequence& seq, std::size_t t, float* ou
         moments(f, p);
         p += kMomentCount;
       } else if (rep == "histogram") {
-        histogram(f, spec_.hist_full_scale > 0 ? spec_.hist_full_scale : sen.full_scale, spec_.hist_bins, p);
+        histogram(f, unit_scale ? 1.0 : spec_.hist_full_scale > 0 ? spec_.hist_full_scale : sen.full_scale, spec_.hist_bins, p);
         p += spec_.hist_bins;
       } else if (rep == "partition") {
         partition(f, spec_.part_rows, spec_.part_cols, p);

@@ -13,7 +13,8 @@
 ///    "partition": {"rows": 2, "cols": 2},
 ///    "lbp": {"points": 8, "radius": 1},
 ///    "pca": {"components": 60, "variance": 0},       // used when "pca" is requested
-///    "normalise": {"raw": "minmax", "default": "standardize"}}
+///    "normalise": {"raw": "minmax", "default": "standardize"},
+///    "compensation": {"baseline": false, "normalise": "none", ...}}  // drift (compensation.hpp)
 ///
 /// "pca" is a fitted stage: requesting it writes the raw taxel columns, and
 /// train/eval fit the PCA of spec["pca"] on each training fold (stages.hpp).
@@ -24,6 +25,7 @@
 
 #include "graspml/data/grasp_sequence.hpp"
 #include "graspml/data/hand_spec.hpp"
+#include "graspml/features/compensation.hpp"
 #include "graspml/features/extractors.hpp"
 #include "graspml/features/stages.hpp"
 
@@ -70,6 +72,9 @@ struct ExtractSpec {
   double lbp_radius = 1;
   PcaSize pca = PcaSize::count(60);
   nlohmann::json normalise = {{"raw", "minmax"}, {"default", "standardize"}};
+  /// Drift compensations (compensation.hpp); written to JSON only when one is on,
+  /// so specs without them stay as they were.
+  Compensation compensation;
 
   /// Parse a spec (as written by to_json, or configs/features.json with
   /// overrides). Unknown keys and names are UsageErrors with a suggestion.
@@ -99,6 +104,11 @@ class Extractor {
   std::size_t size() const { return size_; }
   const std::vector<std::string>& names() const { return names_; }
   void extract(const data::GraspSequence& seq, std::size_t t, float* out) const;
+  /// As extract, with the pre-contact baseline of the grasp given by an online
+  /// tracker (stream) instead of recomputed from seq's samples 0..t; both give
+  /// the same values when the tracker has seen the same samples.
+  void extract(const data::GraspSequence& seq, std::size_t t, float* out, const BaselineTracker* baseline) const;
+  const ExtractSpec& spec() const { return spec_; }
 
  private:
   data::HandSpec hand_;

@@ -6,7 +6,9 @@
 
 #include "graspml/data/dataset.hpp"
 #include "graspml/data/grasp_store.hpp"
+#include "graspml/features/compensation.hpp"
 #include "graspml/features/extract_file.hpp"
+#include "graspml/features/spec.hpp"
 #include "graspml/learn/blob.hpp"
 #include "graspml/learn/cross_validation.hpp"
 #include "graspml/util/config.hpp"
@@ -76,6 +78,13 @@ features::FeatureTable load_training_table(const TrainOptions& opt) {
 
 std::string label_word(int c) { return c ? "stable" : "unstable"; }
 
+// The session of each row ("" when the table has no session column).
+std::vector<std::string> session_column(const features::FeatureTable& t) {
+  auto it = t.groups.find("session");
+  if (it != t.groups.end() && it->second.size() == t.rows()) return it->second;
+  return std::vector<std::string>(t.rows());
+}
+
 }  // namespace
 
 TrainReport run_training(const TrainOptions& opt) {
@@ -106,6 +115,14 @@ TrainReport run_training(const TrainOptions& opt) {
       if (!std::isfinite(t.X(r, c)))
         throw DataError(in + ":/X", "non-finite value (NaN or Inf) at row " + std::to_string(r) + ", column " +
                                         std::to_string(c) + " (" + t.feature_names[c] + ")");
+
+  // Per-session re-standardisation (drift, issue #14): transductive, fitted on
+  // every row of each training session (labels unused) before anything else.
+  std::optional<features::SessionStandardizer> session_std;
+  if (features::ExtractSpec::from_json(t.spec).compensation.session_standardize) {
+    session_std.emplace();
+    t.X = session_std->fit_transform(t.X, t.feature_names, session_column(t));
+  }
 
   // Labelled rows, then balancing (thesis: balanced training data, seeded subsample).
   std::vector<std::size_t> rows[2];
@@ -194,6 +211,9 @@ TrainReport run_training(const TrainOptions& opt) {
   });
   b.model = std::move(pipe);
   b.training = summary;
+  if (session_std)
+    b.training["compensation"] = {{"session_standardizer", session_std->to_json()},
+                                  {"note", "transductive: predict refits it on each session of its input"}};
   std::size_t used[2] = {0, 0};
   for (int v : y) ++used[v];
   b.provenance = {{"training_data", opt.input},
@@ -221,6 +241,12 @@ features::FeatureTable load_table_for_model(const ModelBundle& b, const std::str
     features::FeatureTable t = features::read_feature_table(path);
     b.check_hand(t.hand, path);
     b.check_columns(t.feature_names, path);
+    // Same names but other frame compensation would give silently wrong inputs.
+    const auto want = features::ExtractSpec::from_json(b.extraction).compensation;
+    const auto have = features::ExtractSpec::from_json(t.spec).compensation;
+    if (want.frames() != have.frames() || want.baseline != have.baseline || want.normalise != have.normalise)
+      throw DataError(path, "extracted with compensation '" + have.name() + "' but the model expects '" + want.name() +
+                                "' (extract with the model's spec, or give the grasps.h5)");
     return t;
   } catch (const FormatError& fe) {
     std::optional<data::GraspFileReader> r;
@@ -241,7 +267,15 @@ features::FeatureTable load_table_for_model(const ModelBundle& b, const std::str
 
 std::vector<PredictionRow> run_prediction(const PredictOptions& opt, nlohmann::json* summary) {
   const ModelBundle b = load_model_bundle(opt.model);
-  const features::FeatureTable t = load_table_for_model(b, opt.input, opt.threads);
+  features::FeatureTable t = load_table_for_model(b, opt.input, opt.threads);
+  // Transductive per-session standardisation: refitted on each session of the input.
+  const bool transductive = features::ExtractSpec::from_json(b.extraction).compensation.session_standardize;
+  std::vector<std::string> fitted_sessions;
+  if (transductive) {
+    features::SessionStandardizer st;
+    t.X = st.fit_transform(t.X, t.feature_names, session_column(t));
+    fitted_sessions = st.sessions();
+  }
   // Choose the rows: each sequence's final sample x_T, or all.
   std::vector<std::size_t> pick;
   if (opt.all_samples) {
@@ -279,6 +313,9 @@ std::vector<PredictionRow> run_prediction(const PredictOptions& opt, nlohmann::j
                 {"per", opt.all_samples ? "sample" : "sequence"},
                 {"labelled", labelled}};
     if (labelled) (*summary)["accuracy"] = static_cast<double>(correct) / static_cast<double>(labelled);
+    if (transductive)
+      (*summary)["transductive"] = {{"compensation", "session_standardize"}, {"fitted_on_sessions", fitted_sessions},
+                                    {"note", "per-session standardisation fitted on the input's own unlabelled rows"}};
   }
   return out;
 }

@@ -69,6 +69,13 @@ StreamProcessor::StreamProcessor(const learn::ModelBundle& model, const FilterPa
       emit_(std::move(emit)),
       where_(std::move(where)) {
   if (!model_.model) throw FormatError("model", "the bundle holds no fitted model");
+  {
+    const auto& comp = extractor_.spec().compensation;
+    if (comp.session_standardize)
+      throw UsageError("the model uses per-session standardisation, which is transductive (fitted on a whole "
+                       "session's unlabelled data) and cannot run on-line; use grasp-ml predict on the session's file");
+    if (comp.baseline) baseline_.emplace(hand_, comp.contact);
+  }
   if (extractor_.names() != model_.feature_names)
     throw FormatError("model", "the bundle's extraction spec gives other columns than its feature_names");
   cur_ = data::GraspSequence::for_hand(hand_);
@@ -87,6 +94,7 @@ void StreamProcessor::begin_impl(const std::string& id, const char* reason) {
   id_ = id;
   id_json_ = json(id).dump();
   t_ = 0;
+  if (baseline_) baseline_->reset();
   last_time_ = -INFINITY;
   stable_ = false;
   decided_at_ = -1;
@@ -118,7 +126,14 @@ void StreamProcessor::end(const std::string& reason, int label) {
 
 void StreamProcessor::classify_and_emit(Clock::time_point start, double parse_us) {
   const auto t1 = Clock::now();
-  extractor_.extract(cur_, 0, feat_.data());
+  if (baseline_) {
+    std::vector<const float*> fr(hand_.sensors.size());
+    for (std::size_t s = 0; s < fr.size(); ++s) fr[s] = cur_.tactile[s].data();
+    baseline_->push(fr);
+    extractor_.extract(cur_, 0, feat_.data(), &*baseline_);
+  } else {
+    extractor_.extract(cur_, 0, feat_.data());
+  }
   const auto t2 = Clock::now();
   const double p = model_.model->probability(feat_.data());
   const int label = model_.model->predict(feat_.data());

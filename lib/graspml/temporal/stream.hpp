@@ -18,6 +18,10 @@
 ///    "decision":"undecided"|"stable","decided_at":t|null,"latency_us":38.5}
 /// plus {"event":"grasp_begin",...}, {"event":"grasp_end",...,"decision":"stable"|"unstable"}
 /// and {"event":"dropped","count":n} lines. Filter state resets at each grasp begin.
+/// A bundle whose extraction has compensation.baseline tares each grasp on-line
+/// from its first (pre-contact) samples, exactly as `extract` does offline; a
+/// bundle with the transductive per-session standardisation is refused (it
+/// needs the whole session; use predict).
 /// A bad line gives "grasp-ml stream: <where>:<line>: <what>" on stderr and the
 /// stream goes on (the grasp's state is unchanged by the bad line).
 ///
@@ -82,6 +86,9 @@ class StreamProcessor {
   const learn::ModelBundle& model_;
   data::HandSpec hand_;
   features::Extractor extractor_;
+  // Per-sequence baseline compensation on-line (drift, issue #14): the
+  // pre-contact mean of the first samples of the current grasp.
+  std::optional<features::BaselineTracker> baseline_;
   OnlineFilter filter_;
   FilterInput input_;
   Emit emit_;
