@@ -4,7 +4,7 @@
 # still gives a working executable with the other verbs.
 set(GRASPML_VERB_MODULES
   ingest=data info=data record=sim extract=features show=features train=learn predict=learn
-  export=learn eval=eval drift=eval eval_continuous=temporal stream=temporal gp=gp plan=plan action=action)
+  export=learn eval=eval drift=drift eval_continuous=temporal stream=temporal gp=gp plan=plan action=action)
 file(GLOB _cmd_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
 set(GRASPML_COMMAND_SOURCES "")
 foreach(src IN LISTS _cmd_sources)

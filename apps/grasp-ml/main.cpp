@@ -31,6 +31,9 @@ const std::vector<Verb>& verbs() {
 #if GRASPML_HAS_EVAL
       {"eval", "cross-validate features x classifiers: thesis result matrices, knowledge experiments, shards", register_eval},
 #endif
+#if GRASPML_HAS_DRIFT
+      {"drift", "measure tactile sensor drift between recording sessions: per-taxel shift, gain/offset, heat maps", register_drift},
+#endif
 #if GRASPML_HAS_GP
       {"gp", "Gaussian-process object models from pose grids: fit, predict, eval (exact vs FITC), synth", register_gp},
 #endif

@@ -3,7 +3,7 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/version.hpp.in ${PROJECT_BINARY_DIR}/
 # Modules in dependency order (ARCHITECTURE.md): a module only links modules above it.
 # Each folder has its own CMakeLists.txt calling graspml_module(); folders not yet
 # written are skipped.
-set(GRASPML_MODULES util data features learn eval temporal gp plan hw sim action)
+set(GRASPML_MODULES util data features learn eval drift temporal gp plan hw sim action)
 # GRASPML_ONLY_MODULES="util;data" builds a subset (for working on one module
 # while others are broken or slow to build).
 set(GRASPML_ONLY_MODULES "" CACHE STRING "build only these modules (empty: all)")

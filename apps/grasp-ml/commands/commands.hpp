@@ -30,6 +30,7 @@ void register_train(CLI::App& parent);
 void register_predict(CLI::App& parent);
 void register_export(CLI::App& parent);
 void register_eval(CLI::App& parent);
+void register_drift(CLI::App& parent);
 void register_continuous(CLI::App& parent);
 void register_stream(CLI::App& parent);
 void register_action(CLI::App& parent);

@@ -33,7 +33,22 @@ FeatureTable extract_file(const std::string& path, const ExtractSpec& spec, cons
       for (std::size_t i = first; i < first + n; ++i) {
         const auto& info = reader.sequences()[i];
         if (info.length < 1) throw DataError(path + ":/sequences/length", "sequence '" + info.id + "' has no samples");
-        seqs.push_back(reader.read_samples(i, static_cast<std::size_t>(info.length - 1), 1));
+        const auto L = static_cast<std::size_t>(info.length);
+        const auto m = static_cast<std::size_t>(spec.compensation.contact.max_samples);
+        if (!spec.compensation.baseline) {
+          seqs.push_back(reader.read_samples(i, L - 1, 1));
+        } else if (L <= m + 1) {
+          seqs.push_back(reader.read_sequence(i));  // the baseline needs the first samples too
+        } else {
+          // First max_samples samples (all the baseline can use) + x_T, which is
+          // then the last sample as before.
+          data::GraspSequence q = reader.read_samples(i, 0, m);
+          const data::GraspSequence last = reader.read_samples(i, L - 1, 1);
+          std::vector<std::span<const float>> fr;
+          for (const auto& f : last.tactile) fr.emplace_back(f);
+          q.push_sample(last.time[0], fr, last.joints);
+          seqs.push_back(std::move(q));
+        }
       }
     } else {
       seqs = reader.read_sequences(first, n);

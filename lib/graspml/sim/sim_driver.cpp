@@ -477,6 +477,9 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
   const double rel = sn.value("noise_relative", 0.0), absn = sn.value("noise_counts", 0.0);
   const double gain_drift = sn.value("session_gain", 1.0) * (1.0 - sn.value("drift_per_1000", 0.0) * index / 1000.0);
   const double hyst = sn.value("hysteresis", 0.0);
+  // A session's zero offset (counts on every taxel, also unloaded ones): the
+  // pre-contact baseline that the baseline compensation tares away (issue #14).
+  const double offset = sn.value("session_offset", 0.0);
   data::GraspSequence seq = data::GraspSequence::for_hand(I.spec);
   std::vector<std::vector<float>> frames(I.spec.sensors.size());
   for (std::size_t s = 0; s < frames.size(); ++s) frames[s].assign(I.spec.sensors[s].taxel_count(), 0.f);
@@ -492,6 +495,7 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
         // Noise only on loaded taxels: an unloaded cell of a real array reads 0
         // after the sensor's threshold, which keeps off-object taxels at 0.
         if (f > 0) v = std::clamp(gain * f * (1 + rel * noise.normal()) + absn * noise.normal(), 0.0, full);
+        if (offset != 0) v = std::clamp(v + offset, 0.0, full);
         if (hyst > 0) v = std::max(v, static_cast<double>(frames[s][k]) * (1 - hyst));
         // Integer counts for sensors with a full scale (a 12-bit ADC reads
         // integers; it also lets the store compress the images well).
