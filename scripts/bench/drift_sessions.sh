@@ -25,21 +25,27 @@ fi
 
 echo "== drift measurement"
 "$BIN" drift "$G" --sessions s1,s2 -o "$OUT/drift" -q
-"$BIN" drift "$G" --sessions s1,s2 | sed -n '5,12p'
+"$BIN" drift "$G" --sessions s1,s2 | sed -n '5,11p'
 
 COMMON=(-f moments -c svm,adaboost --threads "$THREADS" --no-cache)
 echo "== same-session reference: 10-fold cross-validation within s2 (no compensation)"
-"$BIN" eval "$G" --where session=s2 --names same-s2 "${COMMON[@]}" -o "$OUT/same" | head -4
+"$BIN" eval "$G" --where session=s2 --names same-s2 "${COMMON[@]}" -o "$OUT/same"
 echo "== cross-session: train s1, test s2, with and without each compensation"
 "$BIN" eval "$G" --train-sessions s1 --test-sessions s2 \
   --compensate none,baseline,robust,baseline+robust,session,baseline+session \
-  --names cross "${COMMON[@]}" -o "$OUT/cross" | head -9
+  --names cross "${COMMON[@]}" -o "$OUT/cross"
 
 echo "== Table 4.16 style: continuous filters, train s1, test s2"
-cat > "$OUT/spec_baseline.json" <<JSON
-{"representations": ["moments"], "joints": true, "compensation": {"baseline": true, "normalise": "hand"}}
-JSON
-for F in moments "$OUT/spec_baseline.json"; do
-  echo "-- features: $F"
-  "$BIN" continuous "$G" --train-session s1 --test-session s2 -f "$F" --threads "$THREADS" -o "$OUT/continuous_$(basename "$F" .json).json" | head -30
+# Table 4.16: the SVM of thesis 4.5.4 on moments + joint angles, every sample
+# classified and filtered; uncompensated and with each compensation.
+for C in none baseline+robust session; do
+  case $C in
+    none) COMP='{}' ;;
+    baseline+robust) COMP='{"baseline": true, "normalise": "hand"}' ;;
+    session) COMP='{"session_standardize": true}' ;;
+  esac
+  echo "{\"representations\": [\"moments\"], \"joints\": true, \"compensation\": $COMP}" > "$OUT/spec_$C.json"
+  echo "-- compensation: $C"
+  "$BIN" continuous "$G" --train-session s1 --test-session s2 -f "$OUT/spec_$C.json" --threads "$THREADS" \
+    -o "$OUT/continuous_$C.json" | grep -E "^\| (Stable|Unstable)|Table 4.1[1-4]"
 done

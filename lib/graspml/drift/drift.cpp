@@ -251,7 +251,7 @@ std::string render_heatmap_png(const DriftReport& r, std::size_t sensor) {
   const SensorDrift& s = r.sensors.at(sensor);
   const int px = r.config.cell_px, pad = 10, title = 44, gap = 20;
   const int pw = s.cols * px, ph = s.rows * px;
-  const int W = std::max(2 * pw + gap + 2 * pad, 360), H = title + ph + pad + 18;
+  const int W = std::max(2 * pw + gap + 2 * pad, 430), H = title + ph + pad + 18;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   const std::vector<TaxelShift>* panels[2] = {&s.baseline, &s.contact};
   const char* names[2] = {"(a) baseline", "(b) in contact"};

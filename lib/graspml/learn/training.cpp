@@ -78,6 +78,12 @@ features::FeatureTable load_training_table(const TrainOptions& opt) {
 
 std::string label_word(int c) { return c ? "stable" : "unstable"; }
 
+// The compensation section of a spec (defaults when there is none).
+features::Compensation compensation_of(const nlohmann::json& spec) {
+  if (!spec.is_object() || !spec.contains("compensation")) return {};
+  return features::Compensation::from_json(spec["compensation"]);
+}
+
 // The session of each row ("" when the table has no session column).
 std::vector<std::string> session_column(const features::FeatureTable& t) {
   auto it = t.groups.find("session");
@@ -119,7 +125,7 @@ TrainReport run_training(const TrainOptions& opt) {
   // Per-session re-standardisation (drift, issue #14): transductive, fitted on
   // every row of each training session (labels unused) before anything else.
   std::optional<features::SessionStandardizer> session_std;
-  if (features::ExtractSpec::from_json(t.spec).compensation.session_standardize) {
+  if (compensation_of(t.spec).session_standardize) {
     session_std.emplace();
     t.X = session_std->fit_transform(t.X, t.feature_names, session_column(t));
   }
@@ -242,8 +248,8 @@ features::FeatureTable load_table_for_model(const ModelBundle& b, const std::str
     b.check_hand(t.hand, path);
     b.check_columns(t.feature_names, path);
     // Same names but other frame compensation would give silently wrong inputs.
-    const auto want = features::ExtractSpec::from_json(b.extraction).compensation;
-    const auto have = features::ExtractSpec::from_json(t.spec).compensation;
+    const auto want = compensation_of(b.extraction);
+    const auto have = compensation_of(t.spec);
     if (want.frames() != have.frames() || want.baseline != have.baseline || want.normalise != have.normalise)
       throw DataError(path, "extracted with compensation '" + have.name() + "' but the model expects '" + want.name() +
                                 "' (extract with the model's spec, or give the grasps.h5)");
@@ -269,7 +275,7 @@ std::vector<PredictionRow> run_prediction(const PredictOptions& opt, nlohmann::j
   const ModelBundle b = load_model_bundle(opt.model);
   features::FeatureTable t = load_table_for_model(b, opt.input, opt.threads);
   // Transductive per-session standardisation: refitted on each session of the input.
-  const bool transductive = features::ExtractSpec::from_json(b.extraction).compensation.session_standardize;
+  const bool transductive = compensation_of(b.extraction).session_standardize;
   std::vector<std::string> fitted_sessions;
   if (transductive) {
     features::SessionStandardizer st;

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "graspml/data/grasp_store.hpp"
+#include "graspml/features/compensation.hpp"
 #include "graspml/features/extract_file.hpp"
 #include "graspml/features/spec.hpp"
 #include "graspml/learn/cross_validation.hpp"
@@ -62,6 +63,14 @@ SampleFeatures all_sample_features(const data::HandSpec& hand, const std::vector
       if (t.sequence[r] != static_cast<std::int64_t>(i) || t.time_index[r] != static_cast<std::int32_t>(k))
         throw DataError("features", "unexpected row order from extract_features at row " + std::to_string(r));
     }
+  if (spec.compensation.session_standardize) {
+    // Drift (issue #14): transductive per-session standardisation, fitted on
+    // all samples of each session (train and test sessions alike), labels unused.
+    std::vector<std::string> ses(t.rows());
+    for (std::size_t r = 0; r < t.rows(); ++r) ses[r] = seqs[static_cast<std::size_t>(t.sequence[r])].session;
+    features::SessionStandardizer st;
+    t.X = st.fit_transform(t.X, t.feature_names, ses);
+  }
   F.X = std::move(t.X);
   F.names = t.feature_names;
   js["samples"] = {{"mode", "first_last"}, {"k", 1}};
