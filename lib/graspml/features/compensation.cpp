@@ -326,9 +326,10 @@ json SessionStandardizer::to_json() const {
 }
 
 SessionStandardizer SessionStandardizer::from_json(const json& j) {
-  if (!j.is_object() || j.value("type", "") != "session_standardizer")
+  if (!j.is_object() || !j.contains("type") || j["type"] != "session_standardizer")
     throw FormatError("session standardizer", "not a 'session_standardizer' stage");
-  if (j.value("version", 0) != 1) throw FormatError("session standardizer", "version is not 1");
+  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<long long>() != 1)
+    throw FormatError("session standardizer", "version is not 1 (this tool reads version 1)");
   SessionStandardizer s;
   try {
     s.width_ = j.at("width").get<int>();

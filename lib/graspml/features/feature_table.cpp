@@ -8,6 +8,7 @@
 #include <cstring>
 #include <functional>
 
+#include "graspml/features/compensation.hpp"
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/error.hpp"
 
@@ -399,6 +400,14 @@ std::string format_feature_description(const json& d) {
     }
     out += "  samples: " + samples + "   joints: " + (s.value("joints", true) ? "yes" : "no") + "   sensors: " + sensors +
            "\n";
+    if (s.contains("compensation") && s["compensation"].is_object()) {
+      // Drift compensation (compensation.hpp); shown by name, e.g. baseline+robust.
+      try {
+        out += "  drift compensation: " + Compensation::from_json(s["compensation"]).name() + "\n";
+      } catch (const Error&) {
+        out += "  drift compensation: (unreadable)\n";
+      }
+    }
     bool pca = false;
     if (s.contains("representations"))
       for (const auto& r : s["representations"]) pca |= r == "pca";
