@@ -179,6 +179,10 @@ class DriftTest(CliTest):
         self.assertFails(["eval", self.both, "--compensate", "baselin"], 2, r"did you mean 'baseline'")
         self.assertFails(["eval", self.both, "--train-sessions", "s7", "-f", "moments", "-c", "svm"], 1,
                          r"session=s7.*s1, s2")
+        self.assertFails(["eval", self.both, "--train-sessions", "s1,s2", "-f", "moments", "-c", "svm"], 1,
+                         r"no session left to test on")
+        self.assertFails(["eval", self.both, "--train-sessions", "s1", "--test-sessions", "s1"], 2,
+                         r"both a training and a test value")
 
     def test_eval_predictions_ignore_test_labels(self):
         # Same features, test labels flipped: the predictions of every row are unchanged

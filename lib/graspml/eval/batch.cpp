@@ -495,6 +495,9 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
           for (const auto& v : values)
             if (std::find(trv.begin(), trv.end(), v) == trv.end()) tests.push_back(v);
         }
+        if (tests.empty())
+          throw DataError(d.path + ":/groups/" + gcol, "no " + gcol + " left to test on: every value is a training value (" +
+                                                           tr + ")");
         for (const auto& v : tests) {
           Unit u;
           u.splits = {Split{train_rows, bal[v]}};
