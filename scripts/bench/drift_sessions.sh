@@ -46,6 +46,6 @@ for C in none baseline+robust session; do
   esac
   echo "{\"representations\": [\"moments\"], \"joints\": true, \"compensation\": $COMP}" > "$OUT/spec_$C.json"
   echo "-- compensation: $C"
-  "$BIN" continuous "$G" --train-session s1 --test-session s2 -f "$OUT/spec_$C.json" --threads "$THREADS" \
-    -o "$OUT/continuous_$C.json" | grep -E "^\| (Stable|Unstable)|Table 4.1[1-4]"
+  "$BIN" eval --continuous "$G" --train-sessions s1 --test-sessions s2 -f "$OUT/spec_$C.json" --threads "$THREADS" \
+    -o "$OUT/continuous_$C" | grep -E "^\| (Stable|Unstable)|Table 4.1[1-4]"
 done
