@@ -18,6 +18,7 @@ struct EvalCliOptions {
   eval::EvalOptions o;
   std::vector<std::string> positional;
   std::string names, sizes, shard;
+  std::string compensate;  // comma list (drift, issue #14)
   int folds = 0;
   std::uint64_t seed = 0;
   bool seed_given = false;
@@ -94,6 +95,10 @@ void run_eval_cli(EvalCliOptions& c) {
       }
     }
   if (!c.shard.empty()) std::tie(o.shard_k, o.shard_n) = eval::parse_shard(c.shard);
+  // --train-sessions / --test-sessions serve both modes (cross-session, issue #14).
+  o.train_sessions = util::split_list(c.cont.train_sessions);
+  o.test_sessions = util::split_list(c.cont.test_sessions);
+  o.compensations = util::split_list(c.compensate);
   if (c.folds) o.folds = c.folds;
   if (c.seed_given) o.seed = c.seed;
   if (c.max_samples) o.max_samples = c.max_samples;
@@ -128,6 +133,7 @@ void register_eval(CLI::App& parent) {
       "  grasp-ml eval objects.h5 --features moments -c adaboost --protocol loo --group object   (Table 4.7)\n"
       "  grasp-ml eval cyl.h5 --protocol train-test --test box.h5 cone.h5 -f moments -c adaboost (Table 4.8)\n"
       "  grasp-ml eval real.h5 --protocol train-test --group session --train-on day1   (cross-session)\n"
+      "  grasp-ml eval s.h5 --train-sessions s1 --test-sessions s2 --compensate none,baseline+robust,session\n"
       "  grasp-ml eval obj.h5 --protocol curve --sizes 50,100,150,200 -f moments -c adaboost  (Table 4.6)\n"
       "  grasp-ml eval sim.h5 --protocol hierarchy --level root --level object_class --level object_class,strategy\n"
       "  grasp-ml eval --data D*.h5 --shard 3/8 -o out/ && grasp-ml eval merge out/shard-*.json -o final/\n"
@@ -151,6 +157,11 @@ void register_eval(CLI::App& parent) {
   cmd->add_option("--seed", c->seed, "seed of balancing, folds and training")->each([c](const std::string&) { c->seed_given = true; });
   cmd->add_option("--group", c->o.group, "group column for loo / train-test (object, object_class, strategy, session)");
   cmd->add_option("--train-on", c->o.train_on, "train-test by group: the value to train on");
+  cmd->add_option("--test-on", c->o.test_on, "train-test by group: the value(s) to test on (default: every other)");
+  cmd->add_flag("--leave-one-session-out", c->o.leave_one_session_out, "train on all other sessions, test on each");
+  cmd->add_option("--compensate", c->compensate,
+                  "drift compensations to compare, one row each: none,baseline,robust,session (+ combines; "
+                  "session is transductive); docs/drift.md");
   cmd->add_option("--test", c->o.test_data, "train-test by files: test files (one training file in --data)");
   cmd->add_option("--sizes", c->sizes, "curve: balanced training-set sizes, e.g. 50,100,150,200");
   cmd->add_option("--level", c->o.levels, "hierarchy: group keys of one level (root, object_class, object_class,strategy)");
@@ -171,19 +182,22 @@ void register_eval(CLI::App& parent) {
 
   const std::string cont = "Continuous stability (thesis 4.3, 4.5.4)";
   cmd->add_flag("--continuous", c->continuous, "run the continuous protocol (Tables 4.11-4.16) instead of the grid")->group(cont);
-  cmd->add_option("--train-sessions", c->cont.train_sessions, "cross-session validation: train on this session of the input")->group(cont);
-  cmd->add_option("--test-sessions", c->cont.test_sessions, "... and test on this one (Table 4.16)")->group(cont);
+  cmd->add_option("--train-sessions", c->cont.train_sessions,
+                  "cross-session validation: train on these sessions of the input (grid: comma list; Table 4.16)");
+  cmd->add_option("--test-sessions", c->cont.test_sessions,
+                  "... and test on this one (grid: comma list, default every other session)");
   cmd->add_flag("--search", c->cont.search, "search (w, thr) and (alpha, thr) on the training folds only")->group(cont);
   cmd->add_option("--plots", c->cont.plots_dir, "write Figs 4.6-4.7 style PNGs into this folder (default with -o: OUTPUT/plots)")->group(cont);
   cmd->add_option("--plot-sequences", c->cont.plot_sequences, "comma-separated sequence ids to plot (default: one stable, one unstable)")->group(cont);
   cmd->add_option("--per-sample", c->cont.per_sample, "CSV of every test sample's output and filter values")->group(cont);
   cmd->add_option("--save-model", c->cont.save_model, "also train on all training data and write a .gmb for grasp-ml stream")->group(cont);
   std::vector<const CLI::Option*> continuous_only;
-  for (const auto* name : {"--train-sessions", "--test-sessions", "--search", "--plots", "--plot-sequences", "--per-sample", "--save-model"})
+  for (const auto* name : {"--search", "--plots", "--plot-sequences", "--per-sample", "--save-model"})
     continuous_only.push_back(cmd->get_option(name));
   std::vector<const CLI::Option*> grid_only;
   for (const auto* name : {"--names", "--protocol", "--group", "--train-on", "--sizes", "--level", "--where", "--max-samples",
-                           "--significance", "--cache", "--no-cache", "--shard", "--histograms", "--print-config", "--plan"})
+                           "--significance", "--cache", "--no-cache", "--shard", "--histograms", "--print-config", "--plan",
+                           "--test-on", "--leave-one-session-out", "--compensate"})
     grid_only.push_back(cmd->get_option(name));
 
   auto m = std::make_shared<MergeCliOptions>();
