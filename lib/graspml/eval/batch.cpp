@@ -1,6 +1,7 @@
 #include "graspml/eval/batch.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -310,6 +311,7 @@ struct Unit {
   std::vector<std::size_t> eval_rows;  // ascending; per-sample results follow this order
   json key;                            // what determines the unit's rows and folds
   std::string unusable;                // why the unit cannot be evaluated (its cells are "-"), "" if it can
+  std::string unusable_where, unusable_detail;
 };
 
 const std::vector<std::string>& group_column(const Loaded& d, const std::string& col) {
@@ -404,32 +406,37 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
       finish_unit(u, d);
       units.push_back(std::move(u));
     };
-    if (proto == "kfold") {
-      Unit ku;
+    // A unit that cannot be evaluated (one class only after balancing, too
+    // few of a class for the folds: a grasp strategy that never holds, a
+    // small hierarchy node) is a row of "-" with the reason, as the thesis
+    // shows cells it could not fill. If no unit at all can be evaluated, the
+    // first reason is the error (below).
+    auto add_or_mark = [&](const json& key, const std::string& part, const std::function<Unit()>& make) {
+      Unit u;
       try {
-        auto rows = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
-        ku = kfold_unit(d, rows, cfg, "", base, d.name);
+        u = make();
       } catch (const DataError& e) {
-        // In a grid of several data sets, one that holds a single class (a
-        // grasp strategy that never holds, say) or too few of one for the
-        // folds is a row of "-" with the reason, as the thesis shows cells it
-        // could not fill; alone it is an error.
-        if (ds.size() == 1) throw;
-        Unit u;
-        u.key = base;
-        u.unusable = e.detail();
-        add(std::move(u));
-        continue;
+        u = Unit{};
+        u.key = key;
+        u.info.part = part;
+        u.unusable = e.what();
+        u.unusable_detail = e.detail();
+        u.unusable_where = e.where();
       }
-      add(std::move(ku));
+      add(std::move(u));
+    };
+    if (proto == "kfold") {
+      add_or_mark(base, "", [&] {
+        auto rows = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
+        return kfold_unit(d, rows, cfg, "", base, d.name);
+      });
     } else if (proto == "curve") {
       auto all = maybe_balance(d, apply_where(d, labelled, where), cfg, derive_seed(seed, kTagBalance), d.name);
       for (std::size_t s : p["sizes"].get<std::vector<std::size_t>>()) {
         auto rows = balanced_sample(d.y, all, s, derive_seed(seed, kTagSample, s), d.path + " (--sizes " + std::to_string(s) + ")");
         json key = base;
         key["size"] = s;
-        Unit u = kfold_unit(d, rows, cfg, "n=" + std::to_string(s), key, d.name);
-        add(std::move(u));
+        add_or_mark(key, "n=" + std::to_string(s), [&] { return kfold_unit(d, rows, cfg, "n=" + std::to_string(s), key, d.name); });
       }
     } else if (proto == "hierarchy") {
       auto rows0 = apply_where(d, labelled, where);
@@ -450,8 +457,10 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
           key["node"] = vals;
           for (std::size_t i = 0; i < keys.size(); ++i) part += (i ? ", " : "") + keys[i] + "=" + vals[i];
           if (keys.empty()) part = "root";
-          auto bal = maybe_balance(d, rows, cfg, derive_seed(seed, kTagBalance, string_hash(part)), part);
-          add(kfold_unit(d, bal, cfg, part, key, part));
+          add_or_mark(key, part, [&] {
+            auto bal = maybe_balance(d, rows, cfg, derive_seed(seed, kTagBalance, string_hash(part)), part);
+            return kfold_unit(d, bal, cfg, part, key, part);
+          });
         }
       }
     } else if (proto == "loo" || (proto == "train-test" && d.parts.empty())) {
@@ -553,6 +562,8 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
   std::set<std::string> ids;
   for (const auto& u : units)
     if (!ids.insert(u.info.id).second) throw UsageError("two evaluation units named '" + u.info.id + "': give --names");
+  if (!units.empty() && std::all_of(units.begin(), units.end(), [](const Unit& u) { return !u.unusable.empty(); }))
+    throw DataError(units.front().unusable_where, units.front().unusable_detail);
   return units;
 }
 

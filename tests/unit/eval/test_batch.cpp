@@ -149,13 +149,18 @@ TEST_F(Batch, LearningCurveUnitsHaveTheRequestedBalancedSizes) {
 
 TEST_F(Batch, BadInputIsAClearError) {
   auto o = base();
-  o.folds = 60;  // D2 has fewer than 60 samples of a class after balancing
+  o.folds = 60;  // D2 has fewer than 60 samples of a class after balancing: its row is "-" (no rows evaluated)
+  const Plan p60 = plan_eval(o);
+  ASSERT_EQ(p60.units.size(), 2u);
+  EXPECT_FALSE(p60.units[0].eval_rows.empty());
+  EXPECT_TRUE(p60.units[1].eval_rows.empty());
+  o.folds = 100000;  // no data set can be split: the first reason is the error
   try {
     plan_eval(o);
     FAIL();
   } catch (const DataError& e) {
-    EXPECT_NE(std::string(e.what()).find("D2.h5"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("60-fold"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("D1.h5"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("100000-fold"), std::string::npos) << e.what();
   }
   o = base();
   o.protocol = "loo";
