@@ -48,6 +48,7 @@ include(cmake/GraspmlModule.cmake)
 
 add_subdirectory(lib/graspml)
 add_subdirectory(apps/grasp-ml)
+add_subdirectory(tools)
 
 if(GRASPML_BUILD_TESTS)
   enable_testing()

@@ -15,6 +15,10 @@
 #include "graspml/hw/jsonl_driver.hpp"
 #define GRASPML_HAS_JSONL 1
 #endif
+#if __has_include("graspml/hw/weiss_driver.hpp")
+#include "graspml/hw/weiss_driver.hpp"
+#define GRASPML_HAS_WEISS 1
+#endif
 
 namespace graspml::app {
 namespace {
@@ -119,11 +123,26 @@ void run_record(const RecordOptions& o) {
 #else
     throw UsageError("the JSON-Lines bridge is not built into this grasp-ml");
 #endif
+  } else if (o.hand.rfind("weiss:", 0) == 0) {
+#if GRASPML_HAS_WEISS
+    // Real WSG gripper + DSACON32m pads (docs/hardware.md); devices are opened
+    // here, so a wrong port fails before recording starts.
+    hw::WeissOptions wo;
+    wo.spec = o.hand.substr(6);
+    wo.sets = o.sets;
+    wo.session = o.session;
+    auto wd = std::make_unique<hw::WeissDriver>(wo);
+    config_used = wd->config();
+    source = "record: " + o.hand;
+    driver = std::move(wd);
+#else
+    throw UsageError("the Weiss real-hand driver is not built into this grasp-ml");
+#endif
   } else {
-    std::vector<std::string> names = {"sim:pjg", "sim:3f", "jsonl:-", "jsonl:tcp://127.0.0.1:PORT"};
+    std::vector<std::string> names = {"sim:pjg", "sim:3f", "jsonl:-", "jsonl:tcp://127.0.0.1:PORT", "weiss:"};
     std::string hint = util::did_you_mean(o.hand, names);
     throw UsageError("unknown hand '" + o.hand + "'" + (hint.empty() ? "" : " (did you mean '" + hint + "'?)") +
-                     "; use sim:pjg, sim:3f, jsonl:- or jsonl:tcp://HOST:PORT");
+                     "; use sim:pjg, sim:3f, jsonl:-, jsonl:tcp://HOST:PORT or weiss:wsg=HOST:PORT,dsa=DEVICE");
   }
   hw::RecorderOptions ro;
   ro.output = o.output;
@@ -152,9 +171,10 @@ void register_record(CLI::App& parent) {
       "  grasp-ml record --hand sim:pjg --object cylinder --strategy side --n 1000 --seed 7 -o grasps.h5\n"
       "  grasp-ml record --hand sim:pjg --object box --strategy grid --grid 11x11x25 -o grid.h5\n"
       "  my_driver.py | grasp-ml record --hand jsonl:- --bridge-hand sim_pjg -o real.h5\n"
+      "  grasp-ml record --hand weiss:wsg=192.168.1.20:1000,dsa=/dev/ttyACM0 -o wrt102.h5   (docs/hardware.md)\n"
       "Each finished grasp is committed to the file at once (a killed recorder loses only the grasp in progress).\n"
       "Set --created or SOURCE_DATE_EPOCH for byte-identical files from the same seed.");
-  c->add_option("--hand", o->hand, "sim:pjg, sim:3f, jsonl:- (stdin) or jsonl:tcp://HOST:PORT")->capture_default_str();
+  c->add_option("--hand", o->hand, "sim:pjg, sim:3f, jsonl:- (stdin), jsonl:tcp://HOST:PORT or weiss:wsg=HOST:PORT,dsa=DEVICE[,...]")->capture_default_str();
   c->add_option("--object", o->object, "object of configs/sim/objects.json (box, cylinder, sphere, bottle, sauce_bottle)")
       ->capture_default_str();
   c->add_option("--strategy", o->strategy, "side, top, spherical or grid")->capture_default_str();
@@ -171,7 +191,7 @@ void register_record(CLI::App& parent) {
   c->add_option("--session", o->session, "session name stored with every grasp (default s<seed>)");
   c->add_flag("--append", o->append, "add to an existing file of the same hand");
   c->add_option("--created", o->created, "provenance creation time (default: $SOURCE_DATE_EPOCH or now)");
-  c->add_option("--set", o->sets, "override a value of configs/sim/<hand>.json, e.g. --set protocol.rate_hz=50");
+  c->add_option("--set", o->sets, "override a value of configs/sim/<hand>.json (weiss: configs/hw/weiss.json), e.g. --set protocol.rate_hz=50");
   c->add_flag("--skip-errors", o->skip_errors, "skip grasps that fail (e.g. contact buffer overflow) instead of stopping");
   c->add_option("--bridge-hand", o->bridge_hand, "hand spec the bridge's lines are validated against")
       ->capture_default_str();
