@@ -74,9 +74,16 @@ std::optional<Packet> PacketParser::next() {
       drop_front(start);
       start = 0;
     }
+    if (buf_.size() < 4) return std::nullopt;
+    // 0xAA is no packet id of either device, so in a run of four or more 0xAA
+    // the preamble is the last three: a stray 0xAA before a packet (noise,
+    // the tail of a lost packet) must not shift its header by one byte.
+    if (buf_[3] == kWeissPreamble) {
+      ++skipped_bytes;
+      drop_front(1);
+      continue;
+    }
     if (buf_.size() < 6) return std::nullopt;
-    // A run of four 0xAA makes the first candidate fail its CRC; the
-    // one-byte resynchronisation below then finds the real start.
     const std::size_t size = buf_[4] | (static_cast<std::size_t>(buf_[5]) << 8);
     if (size > max_payload_) {
       ++oversized;

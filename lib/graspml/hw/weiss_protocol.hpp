@@ -48,6 +48,8 @@ std::vector<std::uint8_t> encode_packet(Framing framing, std::uint8_t id, std::s
 /// is skipped; a packet whose CRC does not match (or whose size exceeds
 /// `max_payload`) is counted and skipped by resynchronising one byte after its
 /// preamble, so that a packet that follows a truncated one is still found.
+/// 0xAA is no packet id of either device: in a run of 0xAA the last three
+/// are the preamble.
 class PacketParser {
  public:
   explicit PacketParser(Framing framing, std::size_t max_payload = 65535);
