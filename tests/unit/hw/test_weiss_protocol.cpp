@@ -56,6 +56,19 @@ TEST(WeissCrc, KnownVectors) {
   EXPECT_EQ(weiss_crc16(b, weiss_crc16(a)), crc_of(hex("313233343536373839")));
 }
 
+TEST(WeissCrc, DocumentedWsgDriverValues) {
+  // The WSG ROS driver (nalt/wsg50-ros-pkg wsg_50_driver/src/msg.c,
+  // msg_receive) starts its receive checksum at 0x50F5, "checksum over
+  // preamble (0xaa 0xaa 0xaa)", and accepts a message when the CRC over all of
+  // it, checksum bytes included, is 0.
+  EXPECT_EQ(weiss_crc16(Bytes{0xAA, 0xAA, 0xAA}), 0x50F5);
+  for (const auto& v : vectors()["wsg_packets"]) EXPECT_EQ(crc_of(hex(v["packet"])), 0) << v["what"];
+  for (const auto& v : vectors()["dsa_packets"]) {
+    Bytes pkt = hex(v["packet"]);
+    if (pkt.size() > 6) EXPECT_EQ(weiss_crc16(std::span<const std::uint8_t>(pkt).subspan(3)), 0) << v["what"];
+  }
+}
+
 TEST(WeissFraming, DsaPacketsByteForByte) {
   for (const auto& v : vectors()["dsa_packets"]) {
     Bytes pkt = encode_packet(Framing::Dsa, static_cast<std::uint8_t>(v["id"].get<int>()), hex(v["payload"]));
