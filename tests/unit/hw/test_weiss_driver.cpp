@@ -15,8 +15,20 @@ namespace {
 data::HandSpec two_pads(int rows = 3, int cols = 2) {
   data::HandSpec h;
   h.name = "t";
-  h.sensors = {{"left", rows, cols, 4095, "raw12", ""}, {"right", rows, cols, 4095, "raw12", ""}};
-  h.joints = {{"opening", "mm", 0, 110}};
+  for (const char* name : {"left", "right"}) {
+    data::TactileSensorSpec s;
+    s.name = name;
+    s.rows = rows;
+    s.cols = cols;
+    s.full_scale = 4095;
+    s.unit = "raw12";
+    h.sensors.push_back(s);
+  }
+  data::JointSpec j;
+  j.name = "opening";
+  j.unit = "mm";
+  j.upper = 110;
+  h.joints.push_back(j);
   return h;
 }
 

@@ -65,7 +65,9 @@ TEST(WeissCrc, DocumentedWsgDriverValues) {
   for (const auto& v : vectors()["wsg_packets"]) EXPECT_EQ(crc_of(hex(v["packet"])), 0) << v["what"];
   for (const auto& v : vectors()["dsa_packets"]) {
     Bytes pkt = hex(v["packet"]);
-    if (pkt.size() > 6) EXPECT_EQ(weiss_crc16(std::span<const std::uint8_t>(pkt).subspan(3)), 0) << v["what"];
+    if (pkt.size() > 6) {
+      EXPECT_EQ(weiss_crc16(std::span<const std::uint8_t>(pkt).subspan(3)), 0) << v["what"];
+    }
   }
 }
 
