@@ -137,6 +137,15 @@ class WeissTest(CliTest):
             ids = [i.decode() if isinstance(i, bytes) else i for i in f["sequences/id"][:]]
         self.assertEqual(ids, ["weiss-1", "weiss-3"])
 
+    def test_silent_gripper_fast_stop_then_reconnect(self):
+        emu = self.emulator("--wsg-silent-in-grasp", "1")
+        out, p = self.record(emu, "\n\nu\n", "n=2,wsg.timeout_s=0.4")
+        self.assertRegex(p.stderr, r"grasp 1 discarded: WSG gripper at 127\.0\.0\.1:\d+ did not answer")
+        self.assertIn("fast stop issued", p.stderr)
+        self.assertIn("reconnected", p.stderr)
+        with h5py.File(out) as f:
+            self.assertEqual(list(f["sequences/label"][:]), [0])
+
     def test_silent_tactile_controller_ends_grasp_as_discarded(self):
         emu = self.emulator("--dsa-silent-in-grasp", "1", "--dsa-silent-seconds", "0.8")
         out, p = self.record(emu, "\n\ns\n", "n=2,timeout=0.4")
