@@ -18,9 +18,13 @@ using Bytes = std::vector<std::uint8_t>;
 
 namespace {
 
-nlohmann::json vectors() {
-  std::ifstream f(std::string(GRASPML_FIXTURES) + "/hw/weiss_crc_vectors.json");
-  return nlohmann::json::parse(f);
+// Loaded once and kept: range-for over a member of a temporary would dangle.
+const nlohmann::json& vectors() {
+  static const nlohmann::json j = [] {
+    std::ifstream f(std::string(GRASPML_FIXTURES) + "/hw/weiss_crc_vectors.json");
+    return nlohmann::json::parse(f);
+  }();
+  return j;
 }
 
 Bytes hex(const std::string& h) {
