@@ -108,6 +108,58 @@ WeissSpec parse_weiss_spec(const std::string& text) {
   return s;
 }
 
+WeissSettings WeissSettings::from_json(const nlohmann::json& j, const std::string& where) {
+  WeissSettings s;
+  auto get = [&](const char* ptr, auto& out) {
+    const nlohmann::json::json_pointer p(ptr);
+    if (!j.contains(p)) return;  // keep the built-in default
+    try {
+      j.at(p).get_to(out);
+    } catch (const nlohmann::json::exception&) {
+      std::string key = ptr + 1;
+      for (char& ch : key)
+        if (ch == '/') ch = '.';
+      throw DataError(where, "'" + key + "' has the wrong type: " + j.at(p).dump());
+    }
+  };
+  get("/hand", s.hand);
+  get("/dsa/baud", s.dsa_baud);
+  get("/dsa/timeout_s", s.dsa_timeout_s);
+  get("/dsa/framerate_hz", s.framerate_hz);
+  get("/dsa/rle", s.rle);
+  get("/dsa/pad_order", s.pad_order);
+  get("/dsa/calibration/mode", s.calibration.mode);
+  get("/dsa/calibration/unit", s.calibration.unit);
+  get("/dsa/calibration/calib_pressure", s.calibration.calib_pressure);
+  get("/dsa/calibration/calib_voltage", s.calibration.calib_voltage);
+  get("/wsg/timeout_s", s.wsg_timeout_s);
+  get("/wsg/connect_timeout_s", s.wsg_connect_timeout_s);
+  get("/wsg/motion_timeout_s", s.wsg_motion_timeout_s);
+  get("/wsg/home_on_start", s.home_on_start);
+  get("/wsg/force_limit_n", s.force_limit_n);
+  get("/wsg/open_width_mm", s.open_width_mm);
+  get("/wsg/grasp_width_mm", s.grasp_width_mm);
+  get("/wsg/grasp_speed_mm_s", s.grasp_speed_mm_s);
+  get("/wsg/release_speed_mm_s", s.release_speed_mm_s);
+  get("/protocol/hold_s", s.hold_s);
+  get("/protocol/max_close_s", s.max_close_s);
+  get("/protocol/object", s.object);
+  get("/protocol/object_class", s.object_class);
+  get("/protocol/strategy", s.strategy);
+  get("/faults/on_lost", s.on_lost);
+  get("/faults/reconnect_attempts", s.reconnect_attempts);
+  get("/faults/reconnect_delay_s", s.reconnect_delay_s);
+  if (s.on_lost != "reconnect" && s.on_lost != "exit")
+    throw DataError(where, "faults.on_lost = '" + s.on_lost + "': expected reconnect or exit");
+  if (s.framerate_hz <= 0 || s.framerate_hz > 1000)
+    throw DataError(where, "dsa.framerate_hz = " + std::to_string(s.framerate_hz) + ": expected 1..1000");
+  for (double v : {s.dsa_timeout_s, s.wsg_timeout_s, s.wsg_connect_timeout_s, s.wsg_motion_timeout_s, s.max_close_s})
+    if (!(v > 0)) throw DataError(where, "timeouts (dsa.timeout_s, wsg.*timeout_s, protocol.max_close_s) must be positive");
+  if (!(s.hold_s >= 0) || !(s.grasp_speed_mm_s > 0) || !(s.release_speed_mm_s > 0) || s.reconnect_attempts < 0)
+    throw DataError(where, "protocol.hold_s must be >= 0, wsg speeds > 0, faults.reconnect_attempts >= 0");
+  return s;
+}
+
 WeissDriver::WeissDriver(WeissOptions opt) : opt_(std::move(opt)) {
   if (!opt_.warn) opt_.warn = [](const std::string& m) { std::cerr << "record: " << m << "\n"; };
   if (opt_.session.empty()) opt_.session = "weiss";
@@ -116,17 +168,8 @@ WeissDriver::WeissDriver(WeissOptions opt) : opt_(std::move(opt)) {
   config_ = util::load_json_file(cfg_file);
   util::apply_overrides(config_, spec_.sets);
   util::apply_overrides(config_, opt_.sets);
-  const auto& c = config_;
-  try {
-    const std::string on_lost = c.at("faults").at("on_lost").get<std::string>();
-    if (on_lost != "reconnect" && on_lost != "exit")
-      throw UsageError("faults.on_lost = '" + on_lost + "': expected reconnect or exit");
-    (void)c.at("dsa").at("framerate_hz").get<int>();
-    (void)c.at("protocol").at("hold_s").get<double>();
-  } catch (const nlohmann::json::exception& e) {
-    throw DataError(cfg_file, std::string("bad configuration: ") + e.what());
-  }
-  const data::HandSpec hand = data::HandSpec::load(c.value("hand", std::string("wrt102")));
+  cfg_ = WeissSettings::from_json(config_, cfg_file);
+  const data::HandSpec hand = data::HandSpec::load(cfg_.hand);
 
   // Operator terminal first: without one nothing can be labelled, so fail
   // before touching the devices.
@@ -148,38 +191,29 @@ WeissDriver::WeissDriver(WeissOptions opt) : opt_(std::move(opt)) {
 
   DsaOptions dopt;
   dopt.device = spec_.dsa_device;
-  dopt.baud = c["dsa"].value("baud", 115200);
-  dopt.timeout_s = c["dsa"].value("timeout_s", 1.0);
+  dopt.baud = cfg_.dsa_baud;
+  dopt.timeout_s = cfg_.dsa_timeout_s;
   dopt.warn = opt_.warn;
   dsa_ = std::make_unique<DsaController>(dopt);
 
-  PadCalibration cal;
-  const auto& cj = c["dsa"]["calibration"];
-  cal.mode = cj.value("mode", std::string("raw"));
-  cal.unit = cj.value("unit", std::string("kPa"));
-  cal.calib_pressure = cj.value("calib_pressure", 0.000473);
-  cal.calib_voltage = cj.value("calib_voltage", 592.1);
-  std::vector<std::string> order;
-  for (const auto& p : c["dsa"]["pad_order"]) order.push_back(p.get<std::string>());
-  pads_ = std::make_unique<PadMap>(hand, dsa_->matrices(), order, cal, cfg_file + ": dsa.pad_order");
+  pads_ = std::make_unique<PadMap>(hand, dsa_->matrices(), cfg_.pad_order, cfg_.calibration, cfg_file + ": dsa.pad_order");
 
   WsgOptions wopt;
   wopt.host = spec_.wsg_host;
   wopt.port = spec_.wsg_port;
-  wopt.timeout_s = c["wsg"].value("timeout_s", 1.0);
-  wopt.connect_timeout_s = c["wsg"].value("connect_timeout_s", 2.0);
-  wopt.motion_timeout_s = c["wsg"].value("motion_timeout_s", 10.0);
+  wopt.timeout_s = cfg_.wsg_timeout_s;
+  wopt.connect_timeout_s = cfg_.wsg_connect_timeout_s;
+  wopt.motion_timeout_s = cfg_.wsg_motion_timeout_s;
   wopt.warn = opt_.warn;
   wsg_ = std::make_unique<WsgGripper>(wopt);
   try {
     // A fast stop left from an earlier session is acknowledged by motion().
-    if (c["wsg"].value("force_limit_n", 0.0) > 0) wsg_->set_force_limit(static_cast<float>(c["wsg"]["force_limit_n"].get<double>()));
-    if (c["wsg"].value("home_on_start", true)) {
+    if (cfg_.force_limit_n > 0) wsg_->set_force_limit(static_cast<float>(cfg_.force_limit_n));
+    if (cfg_.home_on_start) {
       auto st = wsg_->homing();
       if (st != kE_SUCCESS) throw IoError("WSG gripper at " + wsg_->address() + ": homing failed: " + weiss_status_name(st));
     }
-    auto st = wsg_->release(static_cast<float>(c["wsg"].value("open_width_mm", 100.0)),
-                            static_cast<float>(c["wsg"].value("release_speed_mm_s", 100.0)));
+    auto st = wsg_->release(static_cast<float>(cfg_.open_width_mm), static_cast<float>(cfg_.release_speed_mm_s));
     if (st != kE_SUCCESS) throw IoError("WSG gripper at " + wsg_->address() + ": opening failed: " + weiss_status_name(st));
   } catch (const DeviceLost& e) {
     throw IoError(std::string(e.what()) + " (before recording started)");
@@ -244,7 +278,7 @@ GraspResult WeissDriver::record_grasp(std::size_t index) {
   const std::string n = std::to_string(index + 1);
   auto line = ask("grasp " + n + ": place the object and press Enter to close (or type the object's name; q to quit): ");
   if (!line || lower_trim(*line) == "q" || lower_trim(*line) == "quit") return {GraspStatus::EndOfStream, {}, ""};
-  std::string object = line->empty() ? config_["protocol"].value("object", std::string("object")) : *line;
+  std::string object = line->empty() ? cfg_.object : *line;
 
   data::GraspSequence g = data::GraspSequence::for_hand(hand());
   std::string why;
@@ -259,8 +293,7 @@ GraspResult WeissDriver::record_grasp(std::size_t index) {
     opt_.warn("grasp " + n + " discarded: " + why);
     try {
       on_wsg([&] {
-        return wsg_->release(static_cast<float>(config_["wsg"].value("open_width_mm", 100.0)),
-                             static_cast<float>(config_["wsg"].value("release_speed_mm_s", 100.0)));
+        return wsg_->release(static_cast<float>(cfg_.open_width_mm), static_cast<float>(cfg_.release_speed_mm_s));
       });
     } catch (const Lost& l) {
       pending_loss_ = l;
@@ -292,8 +325,7 @@ GraspResult WeissDriver::record_grasp(std::size_t index) {
   }
   try {
     on_wsg([&] {
-      return wsg_->release(static_cast<float>(config_["wsg"].value("open_width_mm", 100.0)),
-                           static_cast<float>(config_["wsg"].value("release_speed_mm_s", 100.0)));
+      return wsg_->release(static_cast<float>(cfg_.open_width_mm), static_cast<float>(cfg_.release_speed_mm_s));
     });
   } catch (const Lost& l) {
     pending_loss_ = l;  // the grasp itself is complete; the loss is handled before the next one
@@ -311,19 +343,17 @@ GraspResult WeissDriver::record_grasp(std::size_t index) {
 
 GraspResult WeissDriver::close_and_record(std::size_t index, const std::string& object, data::GraspSequence& g,
                                           std::string& why) {
-  const auto& c = config_;
   g.id = opt_.session + "-" + std::to_string(index + 1);
   g.object = object;
-  g.object_class = c["protocol"].value("object_class", std::string());
-  g.strategy = c["protocol"].value("strategy", std::string("side"));
+  g.object_class = cfg_.object_class;
+  g.strategy = cfg_.strategy;
   g.session = opt_.session;
-  const double hold_s = c["protocol"].value("hold_s", 0.5);
-  const double max_close_s = c["protocol"].value("max_close_s", 8.0);
+  const double hold_s = cfg_.hold_s;
+  const double max_close_s = cfg_.max_close_s;
 
-  on_dsa([&] { dsa_->start(static_cast<std::uint16_t>(c["dsa"].value("framerate_hz", 30)), c["dsa"].value("rle", false)); });
+  on_dsa([&] { dsa_->start(static_cast<std::uint16_t>(cfg_.framerate_hz), cfg_.rle); });
   on_wsg([&] {
-    wsg_->start_grasp(static_cast<float>(c["wsg"].value("grasp_width_mm", 0.0)),
-                      static_cast<float>(c["wsg"].value("grasp_speed_mm_s", 40.0)));
+    wsg_->start_grasp(static_cast<float>(cfg_.grasp_width_mm), static_cast<float>(cfg_.grasp_speed_mm_s));
   });
   const auto t0 = Clock::now();
   std::optional<double> contact_t;
@@ -386,10 +416,10 @@ GraspResult WeissDriver::handle_lost(std::size_t index, const Lost& lost) {
   // blind. Over a broken connection this is best effort.
   wsg_->fast_stop(lost.wsg ? "connection lost or no answer" : "tactile controller lost during a grasp");
   const std::string kept = std::to_string(recorded_) + " earlier grasp(s) are kept in the file";
-  if (config_["faults"].value("on_lost", std::string("reconnect")) == "exit")
+  if (cfg_.on_lost == "exit")
     return {GraspStatus::Failed, {}, what + "; recording stopped (faults.on_lost = exit); " + kept};
-  const int attempts = config_["faults"].value("reconnect_attempts", 3);
-  const double delay = config_["faults"].value("reconnect_delay_s", 0.5);
+  const int attempts = cfg_.reconnect_attempts;
+  const double delay = cfg_.reconnect_delay_s;
   std::string last;
   for (int a = 1; a <= attempts; ++a) {
     std::this_thread::sleep_for(std::chrono::duration<double>(delay));
@@ -397,8 +427,7 @@ GraspResult WeissDriver::handle_lost(std::size_t index, const Lost& lost) {
       if (lost.wsg) wsg_->reconnect();
       else wsg_->acknowledge();
       dsa_->reopen();
-      auto st = wsg_->release(static_cast<float>(config_["wsg"].value("open_width_mm", 100.0)),
-                              static_cast<float>(config_["wsg"].value("release_speed_mm_s", 100.0)));
+      auto st = wsg_->release(static_cast<float>(cfg_.open_width_mm), static_cast<float>(cfg_.release_speed_mm_s));
       if (st != kE_SUCCESS) throw IoError("opening after reconnect failed: " + weiss_status_name(st));
       opt_.warn("weiss: reconnected (attempt " + std::to_string(a) + "); recording goes on");
       return {GraspStatus::Discarded, {}, ""};

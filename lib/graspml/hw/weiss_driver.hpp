@@ -7,8 +7,8 @@
 ///
 /// with KEY one of config (a JSON file instead of configs/hw/weiss.json),
 /// hand, labels (tty | stdin), on_lost (reconnect | exit), pads (pad order,
-/// e.g. right/left), calibration (raw | fullscale | linear), fps, rle (0/1),
-/// home (0/1), object, n (grasps, default: until the operator quits), or a
+/// e.g. right/left), calibration (raw | fullscale | linear), fps, rle (true/false),
+/// home (true/false), object, n (grasps, default: until the operator quits), or a
 /// dotted config key (protocol.hold_s=0.3).
 ///
 /// Each grasp runs the thesis protocol: the operator places the object and
@@ -49,6 +49,27 @@ struct WeissOptions {
   std::istream* operator_in = nullptr;
   std::ostream* operator_out = nullptr;
   std::function<void(const std::string&)> warn;  ///< default: stderr
+};
+
+/// configs/hw/weiss.json resolved and type-checked once (docs/hardware.md).
+struct WeissSettings {
+  std::string hand = "wrt102";
+  int dsa_baud = 115200;
+  double dsa_timeout_s = 1.0;
+  int framerate_hz = 30;
+  bool rle = false;
+  std::vector<std::string> pad_order;
+  PadCalibration calibration;
+  double wsg_timeout_s = 1.0, wsg_connect_timeout_s = 2.0, wsg_motion_timeout_s = 10.0;
+  bool home_on_start = true;
+  double force_limit_n = 0, open_width_mm = 100, grasp_width_mm = 0, grasp_speed_mm_s = 40, release_speed_mm_s = 100;
+  double hold_s = 0.5, max_close_s = 8.0;
+  std::string object = "object", object_class, strategy = "side";
+  std::string on_lost = "reconnect";
+  int reconnect_attempts = 3;
+  double reconnect_delay_s = 0.5;
+  /// Throws DataError(where, ...) naming the key of a missing or mistyped value.
+  static WeissSettings from_json(const nlohmann::json& j, const std::string& where);
 };
 
 /// The parsed spec string: required endpoints plus overrides.
@@ -95,6 +116,7 @@ class WeissDriver : public HandDriver {
   WeissOptions opt_;
   WeissSpec spec_;
   nlohmann::json config_;
+  WeissSettings cfg_;
   std::unique_ptr<DsaController> dsa_;
   std::unique_ptr<WsgGripper> wsg_;
   std::unique_ptr<PadMap> pads_;

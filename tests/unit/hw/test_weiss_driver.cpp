@@ -5,6 +5,7 @@
 #include "graspml/hw/tactile_pads.hpp"
 #include "graspml/hw/weiss_driver.hpp"
 #include "graspml/hw/wsg_gripper.hpp"
+#include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
 
 using namespace graspml;
@@ -189,4 +190,29 @@ TEST(WeissSpec, ClearUsageErrors) {
   EXPECT_NE(msg("wsg=h:1,dsa=/dev/x,labels=paper").find("tty or stdin"), std::string::npos);
   EXPECT_NE(msg("wsg=h:1,dsa=/dev/x,n=0").find("positive"), std::string::npos);
   EXPECT_NE(msg("wsg=h:1,dsa=/dev/x,oops").find("KEY=VALUE"), std::string::npos);
+}
+
+TEST(WeissSettings, ShippedConfigAndTypeErrors) {
+  auto j = util::load_json_file(std::string(GRASPML_SOURCE_DIR) + "/configs/hw/weiss.json");
+  auto s = WeissSettings::from_json(j, "weiss.json");
+  EXPECT_EQ(s.hand, "wrt102");
+  EXPECT_EQ(s.pad_order, (std::vector<std::string>{"left", "right"}));
+  EXPECT_EQ(s.calibration.mode, "raw");
+  EXPECT_EQ(s.on_lost, "reconnect");
+  auto msg = [&](const char* ptr, nlohmann::json v) {
+    auto k = j;
+    k[nlohmann::json::json_pointer(ptr)] = v;
+    try {
+      WeissSettings::from_json(k, "weiss.json");
+    } catch (const DataError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(msg("/dsa/rle", "yes").find("'dsa.rle' has the wrong type"), std::string::npos);
+  EXPECT_NE(msg("/dsa/pad_order", "left").find("'dsa.pad_order' has the wrong type"), std::string::npos);
+  EXPECT_NE(msg("/faults/on_lost", "panic").find("expected reconnect or exit"), std::string::npos);
+  EXPECT_NE(msg("/dsa/framerate_hz", 0).find("1..1000"), std::string::npos);
+  EXPECT_NE(msg("/wsg/timeout_s", -1).find("must be positive"), std::string::npos);
+  EXPECT_EQ(msg("/protocol/hold_s", 0.25), "no error");
 }
