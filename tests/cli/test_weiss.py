@@ -181,6 +181,16 @@ class WeissTest(CliTest):
                           "-o", out], 1, r"pad_order names 1 matrices but the DSACON32m reports 2")
         self.assertNoLeftovers("g.h5")
 
+    def test_no_terminal_for_labels_is_an_error_before_recording(self):
+        emu = self.emulator()
+        out = self.path("g.h5")
+        # A new session has no controlling terminal, so /dev/tty cannot open.
+        p = subprocess.run([BIN, "record", "--hand", f"weiss:wsg=127.0.0.1:{emu.port},dsa={emu.dsa}", "-o", out],
+                           capture_output=True, text=True, start_new_session=True, timeout=60, stdin=subprocess.DEVNULL)
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("no terminal (/dev/tty) to label grasps on", p.stderr)
+        self.assertNoLeftovers("g.h5")
+
 
 if __name__ == "__main__":
     unittest.main()
