@@ -3,9 +3,9 @@
 /// calibration of their 12-bit texels.
 ///
 /// The controller numbers its matrices in the order they are wired, which is
-/// not the order a hand spec (or a person) names the pads: on the SDH the six
-/// matrices arrive as f11, f12, t1, t2, f21, f22 and drivers reorder them with
-/// a table ({2, 3, 4, 5, 0, 1} in the SDH ROS node). Here the order is always
+/// not the order a hand spec (or a person) names the pads: the SDH ROS node
+/// reorders its six matrices with the table {2, 3, 4, 5, 0, 1} to publish them
+/// as t1, t2, f11, f12, f21, f22. Here the order is always
 /// explicit configuration (configs/hw/weiss.json "dsa.pad_order": the hand
 /// sensor each controller matrix feeds, "" for a matrix to ignore) and is
 /// checked against the matrix sizes the controller reports, so a wrong order
