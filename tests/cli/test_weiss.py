@@ -26,7 +26,7 @@ def emulator_path():
 
 
 # Fast motions and a short hold keep each grasp around half a second.
-FAST = "labels=stdin,hold=0.1,fps=50,wsg.grasp_speed_mm_s=300,wsg.release_speed_mm_s=400,faults.reconnect_delay_s=0.1"
+FAST = "labels=stdin,home=false,hold=0.1,fps=50,wsg.grasp_speed_mm_s=300,wsg.release_speed_mm_s=400,faults.reconnect_delay_s=0.1"
 
 
 class Emulator:
@@ -69,7 +69,7 @@ class WeissTest(CliTest):
 
     def test_records_grasps_that_info_and_extract_accept(self):
         emu = self.emulator("--object-width", "40,60,30")
-        out, p = self.record(emu, "\ns\nmug\nu\n\nd\nq\n")
+        out, p = self.record(emu, "\ns\nmug\nu\n\nd\nq\n", "home=true")
         self.assertIn("2 recorded, 1 discarded", p.stderr)
         info = run("info", out, "--json", check=0)
         j = json.loads(info.stdout)
@@ -139,7 +139,7 @@ class WeissTest(CliTest):
 
     def test_silent_gripper_fast_stop_then_reconnect(self):
         emu = self.emulator("--wsg-silent-in-grasp", "1")
-        out, p = self.record(emu, "\n\nu\n", "n=2,wsg.timeout_s=0.4")
+        out, p = self.record(emu, "\n\nu\n", "n=2,wsg.timeout_s=0.6")
         self.assertRegex(p.stderr, r"grasp 1 discarded: WSG gripper at 127\.0\.0\.1:\d+ did not answer")
         self.assertIn("fast stop issued", p.stderr)
         self.assertIn("reconnected", p.stderr)
@@ -147,8 +147,8 @@ class WeissTest(CliTest):
             self.assertEqual(list(f["sequences/label"][:]), [0])
 
     def test_silent_tactile_controller_ends_grasp_as_discarded(self):
-        emu = self.emulator("--dsa-silent-in-grasp", "1", "--dsa-silent-seconds", "0.8")
-        out, p = self.record(emu, "\n\ns\n", "n=2,timeout=0.4")
+        emu = self.emulator("--dsa-silent-in-grasp", "1", "--dsa-silent-seconds", "1.0")
+        out, p = self.record(emu, "\n\ns\n", "n=2,timeout=0.5")
         self.assertRegex(p.stderr, r"grasp 1 discarded: DSACON32m on '.*' sent no valid frame")
         self.assertIn("fast stop acknowledged", p.stderr)
         with h5py.File(out) as f:
