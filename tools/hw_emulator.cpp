@@ -189,8 +189,13 @@ void Emulator::wsg_close_client(const std::string& why) {
 void Emulator::wsg_send(std::uint8_t id, std::uint16_t status, const std::vector<std::uint8_t>& params) {
   if (client_ < 0 || wsg_silent_) return;
   auto bytes = wsg::encode_reply(id, status, params);
-  ++replies_sent_;
-  if (o_.wsg_crc_every > 0 && replies_sent_ % o_.wsg_crc_every == 0) bytes.back() ^= 0x5A;
+  // Corrupt measurement replies only: a corrupted motion outcome would be
+  // lost for good (the gripper sends it once), which --wsg-silent-in-grasp
+  // already covers.
+  if (id == wsg::kGetWidth || id == wsg::kGetSpeed || id == wsg::kGetForce) {
+    ++replies_sent_;
+    if (o_.wsg_crc_every > 0 && replies_sent_ % o_.wsg_crc_every == 0) bytes.back() ^= 0x5A;
+  }
   ssize_t n = ::send(client_, bytes.data(), bytes.size(), MSG_NOSIGNAL);
   if (n != static_cast<ssize_t>(bytes.size())) wsg_close_client("write failed");
 }
@@ -516,7 +521,7 @@ int main(int argc, char** argv) {
   app.add_option("--dsa-drop-bytes-every", o.dsa_drop_every, "drop 3 bytes from every Nth tactile frame");
   app.add_option("--dsa-silent-in-grasp", o.dsa_silent_in_grasp, "the controller stops answering during grasp K (1-based)");
   app.add_option("--dsa-silent-seconds", o.dsa_silent_s, "how long it stays silent")->capture_default_str();
-  app.add_option("--wsg-crc-error-every", o.wsg_crc_every, "corrupt the CRC of every Nth gripper reply");
+  app.add_option("--wsg-crc-error-every", o.wsg_crc_every, "corrupt the CRC of every Nth width/speed/force reply");
   app.add_option("--wsg-silent-in-grasp", o.wsg_silent_in_grasp,
                  "the gripper stops answering during grasp K until the client reconnects");
   app.add_option("--wsg-disconnect-in-grasp", o.wsg_disconnect_in_grasp,

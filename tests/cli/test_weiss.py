@@ -115,6 +115,13 @@ class WeissTest(CliTest):
             extra = [json.loads(e) for e in f["sequences/extra"][:]]
         self.assertGreater(sum(e["dsa_crc_errors"] for e in extra), 0)
 
+    def test_corrupted_gripper_replies_are_asked_again(self):
+        emu = self.emulator("--object-width", "45", "--wsg-crc-error-every", "5")
+        out, p = self.record(emu, "\ns\n\nu\nq\n")
+        self.assertRegex(p.stderr, r"WSG gripper at 127\.0\.0\.1:\d+: reply with a bad CRC skipped")
+        self.assertRegex(p.stderr, r"WSG: [1-9]\d* replies with bad CRC")
+        self.assertIn("2 recorded, 0 discarded", p.stderr)
+
     def test_disconnect_mid_grasp_keeps_earlier_grasps_and_exits(self):
         emu = self.emulator("--wsg-disconnect-in-grasp", "3")
         out, p = self.record(emu, "\ns\n\nu\n\n\n", "on_lost=exit", 1)

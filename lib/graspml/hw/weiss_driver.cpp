@@ -233,6 +233,7 @@ nlohmann::json WeissDriver::stats() const {
   return {{"dsa_crc_errors", dsa_ ? dsa_->crc_errors() : 0},
           {"dsa_bad_frames", dsa_ ? dsa_->bad_frames() : 0},
           {"wsg_crc_errors", wsg_ ? wsg_->crc_errors() : 0},
+          {"wsg_query_retries", wsg_ ? wsg_->query_retries() : 0},
           {"wsg_fast_stops", wsg_ ? wsg_->recovery().fast_stops() : 0},
           {"wsg_fast_stops_acknowledged", wsg_ ? wsg_->recovery().acknowledged() : 0}};
 }

@@ -96,7 +96,7 @@ void WsgGripper::send(std::uint8_t id, const std::vector<std::uint8_t>& payload)
     throw DeviceLost("WSG gripper at " + address() + ": connection lost while sending " + wsg::command_name(id));
 }
 
-wsg::Reply WsgGripper::await(std::uint8_t id, double timeout_s) {
+wsg::Reply WsgGripper::await(std::uint8_t id, double timeout_s, bool stop_on_crc_error) {
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
   std::uint8_t buf[2048];
   std::size_t reported = parser_.crc_errors;
@@ -118,6 +118,7 @@ wsg::Reply WsgGripper::await(std::uint8_t id, double timeout_s) {
       opt_.warn("WSG gripper at " + address() + ": reply with a bad CRC skipped (" + std::to_string(parser_.crc_errors) +
                 " so far)");
       reported = parser_.crc_errors;
+      if (stop_on_crc_error && inbox_[id].empty()) throw CorruptedReply{};
     }
     if (!inbox_[id].empty()) continue;
     double left = seconds_left(deadline);
@@ -214,7 +215,19 @@ void WsgGripper::acknowledge() {
 }
 
 float WsgGripper::value(std::uint8_t id) {
-  wsg::Reply r = command(id, wsg::value_query_payload());
+  // A query changes nothing on the gripper, so when its answer arrives
+  // corrupted it is simply asked again instead of waiting for a timeout.
+  wsg::Reply r;
+  for (int attempt = 0;; ++attempt) {
+    inbox_[id].clear();  // a late answer to an earlier query is stale
+    send(id, wsg::value_query_payload());
+    try {
+      r = await(id, opt_.timeout_s, attempt < 2);
+      break;
+    } catch (const CorruptedReply&) {
+      ++query_retries_;
+    }
+  }
   if (r.status != kE_SUCCESS)
     throw DataError("WSG gripper at " + address(), wsg::command_name(id) + " answered " + weiss_status_name(r.status));
   return wsg::reply_float(r);

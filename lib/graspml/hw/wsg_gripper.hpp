@@ -94,13 +94,18 @@ class WsgGripper {
   void reconnect();
   const WsgRecovery& recovery() const { return recovery_; }
   std::size_t crc_errors() const { return parser_.crc_errors; }
+  /// Width/speed/force queries asked again after a corrupted answer.
+  std::size_t query_retries() const { return query_retries_; }
   std::string address() const { return opt_.host + ":" + std::to_string(opt_.port); }
 
  private:
   void connect();
   void send(std::uint8_t id, const std::vector<std::uint8_t>& payload);
+  struct CorruptedReply {};
   /// The next reply to `id` (other replies are kept for motion_result()).
-  wsg::Reply await(std::uint8_t id, double timeout_s);
+  /// With `stop_on_crc_error`, a packet with a bad CRC while no reply to `id`
+  /// has arrived throws CorruptedReply (the caller asks again).
+  wsg::Reply await(std::uint8_t id, double timeout_s, bool stop_on_crc_error = false);
   wsg::Reply command(std::uint8_t id, const std::vector<std::uint8_t>& payload);
   std::uint16_t motion(std::uint8_t id, const std::vector<std::uint8_t>& payload, bool wait);
   float value(std::uint8_t id);
@@ -111,6 +116,7 @@ class WsgGripper {
   PacketParser parser_;
   WsgRecovery recovery_;
   std::map<std::uint8_t, std::vector<wsg::Reply>> inbox_;
+  std::size_t query_retries_ = 0;
 };
 
 }  // namespace graspml::hw
