@@ -119,6 +119,12 @@ class ContinuousTest(CliTest):
         self.assertEqual(r2["test_sequences"], 20)
         self.assertFails(["eval", "--continuous", merged, "--train-sessions", "d1", "--test-sessions", "nope"], 1,
                          r"no sequences in session 'nope'")
+        # Cross-validation within one session of the merged file equals it on that session's own file.
+        r3 = json.loads(run("eval", "--continuous", merged, "--where", "session=d2", "-k", "4", "--json", check=0).stdout)
+        r4 = json.loads(run("eval", "--continuous", self.d2, "-k", "4", "--json", check=0).stdout)
+        self.assertEqual(r3["test_sequences"], 20)
+        self.assertEqual(r3["methods"], r4["methods"])
+        self.assertFails(["eval", "--continuous", merged, "--where", "object=box"], 2, r"--where takes one session=NAME")
 
     def test_search_on_training_folds(self):
         r = json.loads(run("eval", "--continuous", self.d1, "--search", "-k", "3", "--json",

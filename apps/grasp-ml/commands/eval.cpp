@@ -63,6 +63,7 @@ void run_continuous_cli(EvalCliOptions& c, const std::vector<const CLI::Option*>
   a.data = c.positional;
   a.data.insert(a.data.end(), c.o.data.begin(), c.o.data.end());
   a.test = c.o.test_data;
+  a.where = c.o.where;
   a.classifiers = c.o.classifiers;
   a.features = c.o.features;
   a.sets = c.o.sets;
@@ -195,7 +196,7 @@ void register_eval(CLI::App& parent) {
   for (const auto* name : {"--search", "--plots", "--plot-sequences", "--per-sample", "--save-model"})
     continuous_only.push_back(cmd->get_option(name));
   std::vector<const CLI::Option*> grid_only;
-  for (const auto* name : {"--names", "--protocol", "--group", "--train-on", "--sizes", "--level", "--where", "--max-samples",
+  for (const auto* name : {"--names", "--protocol", "--group", "--train-on", "--sizes", "--level", "--max-samples",
                            "--significance", "--cache", "--no-cache", "--shard", "--histograms", "--print-config", "--plan",
                            "--test-on", "--leave-one-session-out", "--compensate"})
     grid_only.push_back(cmd->get_option(name));

@@ -23,6 +23,11 @@ void run_eval_continuous(const ContinuousEvalArgs& a) {
   const auto train_s = util::split_list(a.train_sessions), test_s = util::split_list(a.test_sessions);
   if (train_s.size() > 1 || test_s.size() > 1)
     throw UsageError("eval --continuous: --train-sessions and --test-sessions take one session each");
+  for (const auto& w : a.where) {
+    if (w.rfind("session=", 0) != 0 || w.size() == 8 || !c.session.empty())
+      throw UsageError("eval --continuous: --where takes one session=NAME (got '" + w + "')");
+    c.session = w.substr(8);
+  }
   if (!train_s.empty()) c.train_session = train_s.front();
   if (!test_s.empty()) c.test_session = test_s.front();
   const auto clfs = util::split_list(a.classifiers);

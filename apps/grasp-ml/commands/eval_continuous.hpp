@@ -14,6 +14,7 @@ struct ContinuousEvalArgs {
   std::vector<std::string> data;   ///< exactly one grasps.h5 (training, and test data under CV)
   std::vector<std::string> test;   ///< --test: at most one grasps.h5 to test on (Table 4.16)
   std::string train_sessions, test_sessions;  ///< cross-session validation within the input
+  std::vector<std::string> where;  ///< only "session=S": cross-validation within one session
   std::string classifiers, features;
   std::vector<std::string> sets;
   int folds = 0;

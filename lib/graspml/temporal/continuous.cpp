@@ -301,6 +301,8 @@ ContinuousReport run_continuous(const ContinuousOptions& opt) {
   const bool validation = !opt.validate.empty() || !opt.train_session.empty() || !opt.test_session.empty();
   if (opt.train_session.empty() != opt.test_session.empty())
     throw UsageError("--train-session and --test-session go together");
+  if (validation && !opt.session.empty())
+    throw UsageError("--where session=S selects the sessions of a cross-validation; with a test set use --train-sessions");
   if (!opt.validate.empty() && !opt.train_session.empty())
     throw UsageError("give either --validate FILE or --train-session/--test-session, not both");
   if (opt.input.empty()) throw UsageError("an input grasps.h5 is required");
@@ -350,7 +352,10 @@ ContinuousReport run_continuous(const ContinuousOptions& opt) {
     train_name += " session " + opt.train_session;
     test_name += " session " + opt.test_session;
   } else {
-    for (std::size_t i = 0; i < ds.sequences.size(); ++i) train_idx.push_back(i);
+    for (std::size_t i = 0; i < ds.sequences.size(); ++i)
+      if (opt.session.empty() || ds.sequences[i].session == opt.session) train_idx.push_back(i);
+    if (train_idx.empty()) throw DataError(opt.input, "no sequences in session '" + opt.session + "'");
+    if (!opt.session.empty()) train_name += " session " + opt.session;
   }
   auto labelled = [&](std::vector<std::size_t>& v) {
     v.erase(std::remove_if(v.begin(), v.end(), [&](std::size_t i) { return ds.sequences[i].label == data::Label::Unlabelled; }),

@@ -135,6 +135,7 @@ struct ContinuousOptions {
   std::string validate;        ///< grasps.h5: train on all of `input`, test on this (Table 4.16)
   std::string train_session;   ///< with test_session: cross-session validation within `input`
   std::string test_session;
+  std::string session;         ///< cross-validation on the sequences of this session only ("" = all)
   std::string classifier;      ///< "" = evaluation.classifier of configs/temporal.json
   std::string features;        ///< "moments,joints" or a spec .json; "" = evaluation.features
   std::vector<std::string> sets;  ///< --set for configs/temporal.json or configs/classifiers.json ("svm.C=1")
