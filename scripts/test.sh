@@ -2,7 +2,8 @@
 # The test command: install what is missing (apt-get), build Release, run the
 # whole test suite through ctest; then the hardening passes (issue 13): the
 # unit tests and the CLI tests again under AddressSanitizer + UBSan, and every
-# libFuzzer target for a bounded time.
+# libFuzzer target for a bounded time; and the quick thesis reproduction
+# (issue 12), which must produce its report with every table and plot.
 #   scripts/test.sh            everything (what CI runs)
 #   scripts/test.sh --fast     Release build and tests only
 #   GRASPML_FUZZ_SECONDS=N     time per fuzz target (default 30)
@@ -23,6 +24,10 @@ echo "== Tests (Release)" >&2
 ctest --test-dir "$root/build" --output-on-failure -j "$jobs" --timeout 900
 
 if [ "$fast" = 1 ]; then exit 0; fi
+
+echo "== Thesis reproduction, quick version (scripts/reproduce-thesis.sh --quick)" >&2
+rm -rf "$root/build/reproduce-quick"
+GRASPML_SKIP_BUILD=1 "$here/reproduce-thesis.sh" --quick --out "$root/build/reproduce-quick"
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer build (clang, also builds the fuzz targets)" >&2
 # One instrumented build serves the sanitizer test pass and the fuzz pass.
