@@ -130,7 +130,7 @@ class RecordTest(CliTest):
             pose = f["sequences/pose"][()]
         grid = [e["strategy"]["grid"] for e in extra]
         self.assertEqual([(g["x"], g["z"], g["theta_deg"]) for g in grid],
-                         [(-0.05, 0.0, -180.0), (-0.05, 0.0, 180.0), (0.05, 0.0, -180.0), (0.05, 0.0, 180.0)])
+                         [(-0.05, 0.0, -180.0), (-0.05, 0.0, 0.0), (0.05, 0.0, -180.0), (0.05, 0.0, 0.0)])  # θ periodic
         for e, p, g in zip(extra, pose, grid):
             self.assertTrue(0.0 <= e["quality"] <= 1.0)
             self.assertAlmostEqual(p[0], g["x"])

@@ -389,7 +389,11 @@ TrialParams SimDriver::sample(std::size_t index) const {
       };
       const double gx = lerp(get_range(st, "x", I.where), ix, g[0]);
       const double gz = lerp(get_range(st, "z", I.where), iz, g[1]);
-      const double th = lerp(get_range(st, "theta_deg", I.where), it, g[2]);
+      // θ is periodic: over a full turn the last grid point would repeat the
+      // first (-180° = 180°), so a full turn is split into n steps, not n - 1.
+      const auto th_range = get_range(st, "theta_deg", I.where);
+      const bool full_turn = std::abs(th_range[1] - th_range[0] - 360.0) < 1e-9;
+      const double th = full_turn ? th_range[0] + 360.0 * static_cast<double>(it) / g[2] : lerp(th_range, it, g[2]);
       psi = th * kDeg;
       c = {gx, gz, H - st.value("depth", 0.03)};
       offset = {0, 0, 0};

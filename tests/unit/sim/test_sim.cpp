@@ -176,9 +176,10 @@ TEST(SimPjg, GridCoversThePoseGrid) {
   EXPECT_DOUBLE_EQ(first.info["grid"]["theta_deg"].get<double>(), -180);
   EXPECT_DOUBLE_EQ(last.info["grid"]["x"].get<double>(), 0.05);
   EXPECT_DOUBLE_EQ(last.info["grid"]["z"].get<double>(), 0.05);
-  EXPECT_DOUBLE_EQ(last.info["grid"]["theta_deg"].get<double>(), 180);
+  // θ is periodic: five steps of 72° from -180°, never 180° (= -180°) again.
+  EXPECT_DOUBLE_EQ(last.info["grid"]["theta_deg"].get<double>(), 108);
   EXPECT_DOUBLE_EQ(mid.info["grid"]["z"].get<double>(), 0.05);
-  EXPECT_DOUBLE_EQ(mid.info["grid"]["theta_deg"].get<double>(), 0);
+  EXPECT_DOUBLE_EQ(mid.info["grid"]["theta_deg"].get<double>(), -36);
   EXPECT_DOUBLE_EQ(mid.grasp_pos[0], -0.05);
   EXPECT_DOUBLE_EQ(mid.grasp_pos[1], 0.05);
   // Grid grasps use fixed physical parameters, so the GP sees only the pose.
