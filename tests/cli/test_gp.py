@@ -159,6 +159,20 @@ class GpCliTest(CliTest):
         with open(os.path.join(d, "gp_eval_hist.png"), "rb") as f:
             self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
 
+    def test_fit_on_a_recorded_sim_grid_uses_its_grid_coordinates(self):
+        # record --strategy grid over a full turn of theta: every pose distinct
+        # (no -180 = 180 twice), and gp takes x, z, theta from the grid itself.
+        g = self.path("grid.h5")
+        run("record", "--hand", "sim:pjg", "--object", "box", "--strategy", "grid", "--grid", "2x2x4", "-q", "-o", g,
+            check=0)
+        m = self.path("m.gpm")
+        run("gp", "fit", "--data", g, "--outputs", "joints", "-o", m, *QUICK, check=0)
+        q = self.path("q.csv")
+        with open(q, "w") as f:
+            f.write("x,z,theta\n0,-0.05,0\n")
+        p = run("gp", "predict", m, q, check=0)
+        self.assertEqual(len(p.stdout.splitlines()), 2)
+
     def test_bad_input_is_reported_with_output_and_step(self):
         g = self.grid(n="4", nt="5")
         _, data = read_csv(g)

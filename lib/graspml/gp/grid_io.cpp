@@ -83,8 +83,23 @@ GridData read_grid_h5(const std::string& path, const GridReadOptions& opt) {
     const auto& s = seqs[i];
     const Eigen::Index row = static_cast<Eigen::Index>(i);
     const std::string where = path + ":/sequences/pose[" + std::to_string(i) + "]";
-    if (!s.pose) throw DataError(where, "sequence '" + s.id + "' has no pose; a grid needs every grasp's relative pose");
-    g.poses.row(row) << s.pose->x, s.pose->z, yaw_about_y(*s.pose);
+    // A grid recorded by `record --strategy grid` carries its own grid
+    // coordinates (x, z on the table, θ about the vertical: thesis 5.3.2) in
+    // extra.strategy.grid; they are the inputs exactly. The stored relative
+    // pose also holds the approach orientation (a top-down hand is turned
+    // 180° about a horizontal axis), from which θ is not a plain yaw.
+    const nlohmann::json* grid = nullptr;
+    if (s.extra.is_object() && s.extra.contains("strategy") && s.extra["strategy"].is_object() &&
+        s.extra["strategy"].contains("grid") && s.extra["strategy"]["grid"].is_object())
+      grid = &s.extra["strategy"]["grid"];
+    if (grid && grid->contains("x") && grid->contains("z") && grid->contains("theta_deg") && (*grid)["x"].is_number() &&
+        (*grid)["z"].is_number() && (*grid)["theta_deg"].is_number()) {
+      g.poses.row(row) << (*grid)["x"].get<double>(), (*grid)["z"].get<double>(),
+          (*grid)["theta_deg"].get<double>() * M_PI / 180.0;
+    } else {
+      if (!s.pose) throw DataError(where, "sequence '" + s.id + "' has no pose; a grid needs every grasp's relative pose");
+      g.poses.row(row) << s.pose->x, s.pose->z, yaw_about_y(*s.pose);
+    }
     if (!joint_idx.empty()) {
       if (s.length == 0) throw DataError(path + ":/sequences/length[" + std::to_string(i) + "]", "sequence without samples");
       const auto last = r.read_samples(i, static_cast<std::size_t>(s.length - 1), 1);
