@@ -163,7 +163,7 @@ class GpCliTest(CliTest):
         # record --strategy grid over a full turn of theta: every pose distinct
         # (no -180 = 180 twice), and gp takes x, z, theta from the grid itself.
         g = self.path("grid.h5")
-        run("record", "--hand", "sim:pjg", "--object", "box", "--strategy", "grid", "--grid", "2x2x4", "-q", "-o", g,
+        run("record", "--hand", "sim:3f", "--object", "cylinder", "--strategy", "grid", "--grid", "2x2x3", "-q", "-o", g,
             check=0)
         m = self.path("m.gpm")
         run("gp", "fit", "--data", g, "--outputs", "joints", "-o", m, *QUICK, check=0)
