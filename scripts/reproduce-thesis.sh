@@ -171,14 +171,15 @@ step fig_4_11 "$gm" extract "$out/data/D1.h5" --features moments --per-feature-r
 K="$out/data/knowledge.h5"
 # Table 4.6: learning curve; Table 4.7: unknown objects (leave one object out);
 # Table 4.8: train on one object, test on the others; Table 4.9: the hierarchy;
-# Table 4.10: object class and strategy knowledge.
+# Table 4.10: trained on the primitive shapes, tested on the natural objects.
 step table_4_6 "${ev[@]}" --data "$K" --protocol curve --sizes "$curve_sizes" -f moments -c adaboost,svm -o "$out/t4_6"
 step table_4_7 "${ev[@]}" --data "$K" --protocol loo --group object -f moments -c adaboost,svm -o "$out/t4_7"
 step table_4_8 "${ev[@]}" --data "$K" --protocol train-test --group object --train-on cylinder -f moments -c adaboost,svm \
   -o "$out/t4_8"
 step table_4_9 "${ev[@]}" --data "$K" --protocol hierarchy --level root --level object_class --level object_class,strategy \
   -f moments -c adaboost -o "$out/t4_9"
-step table_4_10 "${ev[@]}" --data "$K" --protocol loo --group strategy -f moments -c adaboost,svm -o "$out/t4_10"
+step table_4_10 "${ev[@]}" --data "$K" --protocol train-test --group object --train-on box,cylinder,sphere \
+  --test-on bottle,sauce_bottle -f moments -c adaboost,svm -o "$out/t4_10"
 # Tables 4.11-4.15, Figs 4.6-4.7: continuous stability on D8; Table 4.16: session 1 -> session 2.
 step tables_4_11-4_15 "$gm" eval --continuous "$out/data/D8.h5" --seed "$seed" --threads "$threads" -k "$folds" -q \
   -o "$out/t4_11-4_15" --plot-sequences "$("/usr/bin/python3" -c '

@@ -64,10 +64,19 @@ def thesis_table(ref, key, pct=None):
     return "\n".join(lines) + "\n"
 
 
+_findings_shown = set()
+
+
 def thesis_findings(ref, key):
+    """The thesis's findings about table `key`, each only once in the report."""
     t = ref["tables"].get(key, {})
-    fs = t.get("findings", [])
-    return "".join(f"- Thesis (line {f.get('source_line', '?')}): {f['finding']}\n" for f in fs)
+    out = ""
+    for f in t.get("findings", []):
+        if f["finding"] in _findings_shown:
+            continue
+        _findings_shown.add(f["finding"])
+        out += f"- Thesis (line {f.get('source_line', '?')}): {f['finding']}\n"
+    return out
 
 
 def cell_rates(results):
@@ -405,7 +414,7 @@ def main():
           "with grasp-ml's MuJoCo hands (`sim:3f` ≈ SDH for D1–D5, `sim:pjg` ≈ WRT-102 for D6–D11), mirroring the "
           "thesis's data sets, not the thesis's real recordings: simulated taxels have no hysteresis and the objects "
           "are rigid, so absolute rates differ; what is compared is the shape of each result. Nothing is tuned to "
-          "match the thesis." + (" **This is the quick version** (few grasps per set, 5 folds): its intervals are "
+          "match the thesis." + (" **This is the quick version** (few grasps per set, 3 folds): its intervals are "
                                   "wide and it shows that every experiment runs, not what the full run finds."
                                   if a.mode == "quick" else "") + "\n"]
     section_tables_4_3_to_4_5(out, ref, md)
@@ -416,8 +425,8 @@ def main():
                    "moments + joints")
     matrix_section(out, ref, md, "4.9", "t4_9", "knowledge hierarchy (root → object class → class + strategy)",
                    "AdaBoost, moments + joints; one classifier per node")
-    matrix_section(out, ref, md, "4.10", "t4_10", "grasp-strategy knowledge (leave one strategy out)",
-                   "moments + joints; each strategy left out in turn")
+    matrix_section(out, ref, md, "4.10", "t4_10", "trained on primitive shapes, tested on natural objects",
+                   "moments + joints; trained on box, cylinder and sphere, tested on the bottle and the sauce bottle")
     continuous_section(out, ref, md)
     session_section(out, ref, md)
     drift_section(out, md)
