@@ -133,7 +133,11 @@ class RecorderKillPoints(CliTest):
                     pass
             if not os.path.exists(out):
                 continue
-            self.assertEqual(run("info", out).returncode, 0, f"kill point {point}")
+            info = run("info", out)
+            if info.returncode != 0:  # keep the file for the post-mortem
+                import shutil
+                shutil.copy(out, "/tmp/graspml-kill-point-%d.h5" % point)
+            self.assertEqual(info.returncode, 0, f"kill point {point}: {info.stderr}")
             with h5py.File(out, "r") as f:
                 k = int(f.attrs["sequence_count"])
                 ids = [x.decode() for x in f["sequences/id"][:k]]

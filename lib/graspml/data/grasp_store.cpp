@@ -455,8 +455,8 @@ struct H5GraspFile {
   }
 
   /// Write a block of sequences: samples first, then the per-sequence
-  /// columns, and last the committed count, so a reader never sees a
-  /// sequence whose samples are not all there.
+  /// columns. The committed count is raised separately (commit_count), so a
+  /// reader never sees a sequence whose samples are not all there.
   void append_block(const std::vector<const GraspSequence*>& block) {
     if (block.empty()) return;
     if (broken) throw IoError(display + ": an earlier write failed; the file is no longer written");
@@ -560,8 +560,15 @@ struct H5GraspFile {
     h5::append_strings(extra, n_seq, ex, display, "/sequences/extra");
     n_seq += nb;
     n_samples += ns;
-    h5::write_attr_int(file, "sequence_count", static_cast<std::int64_t>(n_seq));
   }
+
+  /// Raise the committed count to the sequences appended so far. An appender
+  /// calls it only after the appended data and extents are flushed (and
+  /// fsynced): HDF5 writes its metadata cache in no particular order, so a
+  /// count flushed together with the new extents could reach the file before
+  /// them if the process dies mid-flush (seen once in 200 kill points under
+  /// load: the count said one sequence more than /sequences/offset held).
+  void commit_count() { h5::write_attr_int(file, "sequence_count", static_cast<std::int64_t>(n_seq)); }
 
   void flush(bool sync) {
     if (broken) throw IoError(display + ": an earlier write failed; the file is no longer written");
@@ -614,6 +621,7 @@ struct GraspFileWriter::Impl {
     std::vector<const GraspSequence*> ptrs;
     for (auto& g : buffer) ptrs.push_back(&g);
     h5.append_block(ptrs);
+    h5.commit_count();  // a new file is renamed into place only when complete
     buffer.clear();
     buffered_samples = 0;
   }
@@ -700,7 +708,9 @@ void GraspFileAppender::append(const GraspSequence& seq) {
   if (impl_->ids.count(seq.id)) throw DataError(impl_->h5.display, "duplicate sequence id '" + seq.id + "'");
   impl_->h5.reserve_space(impl_->h5.append_bound({&seq}, impl_->opt));
   impl_->h5.append_block({&seq});
-  impl_->h5.flush(impl_->opt.fsync_each_append);
+  impl_->h5.flush(impl_->opt.fsync_each_append);  // the sequence, durable but not yet counted
+  impl_->h5.commit_count();
+  impl_->h5.flush(impl_->opt.fsync_each_append);  // now it is committed
   impl_->ids.insert(seq.id);
 }
 
