@@ -450,7 +450,9 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
           for (auto* c : cols) v.push_back((*c)[r]);
           nodes[v].push_back(r);
         }
-        for (const auto& [vals, rows] : nodes) {
+        for (const auto& node : nodes) {
+          const std::vector<std::string>& vals = node.first;
+          const std::vector<std::size_t>& rows = node.second;  // a named reference: lambdas cannot capture bindings (clang)
           std::string part;
           json key = base;
           key["level"] = keys;
