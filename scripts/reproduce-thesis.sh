@@ -217,6 +217,7 @@ ch3() {
   "$gm" action run "$A" --platform kin:pjg --log "$out/ch3/run_pjg.json" --plot "$out/ch3/run_pjg.png" --json \
     > "$out/ch3/summary_pjg.json"
   # Heavier than declared: the grasp is lost during transport and detected.
+  echo "(expected next: the action ends in its failure state — that is the failure detection of Fig. 3.14)" >&2
   "$gm" action run "$A" --platform kin:pjg --object-mass 1.5 --log "$out/ch3/run_fail.json" --plot "$out/ch3/run_fail.png" \
     --json > "$out/ch3/summary_fail.json" || true
 }
