@@ -10,26 +10,15 @@
 #include "graspml/data/csv.hpp"
 #include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/strings.hpp"
 
 namespace graspml::data {
 using nlohmann::json;
 
 namespace {
 
-std::string substitute(std::string pattern, const std::map<std::string, std::string>& vars) {
-  for (const auto& [k, v] : vars) {
-    const std::string key = "{" + k + "}";
-    for (std::size_t p = pattern.find(key); p != std::string::npos; p = pattern.find(key, p + v.size()))
-      pattern.replace(p, key.size(), v);
-  }
-  return pattern;
-}
-
-std::string join(const std::vector<std::string>& v) {
-  std::string r;
-  for (const auto& s : v) r += (r.empty() ? "" : ", ") + s;
-  return r;
-}
+using util::join;
+using util::substitute;
 
 std::string get_string(const json& j, const char* key, const std::string& where, const std::string& fallback) {
   if (!j.contains(key)) return fallback;

@@ -14,6 +14,7 @@
 #include "graspml/data/csv.hpp"
 #include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/strings.hpp"
 
 #ifdef GRASPML_HAVE_LZ4
 #include <lz4frame.h>
@@ -693,20 +694,8 @@ RosbagMapping RosbagMapping::from_json(const json& j, const std::string& where) 
 
 namespace {
 
-std::string substitute(std::string pattern, const std::map<std::string, std::string>& vars) {
-  for (const auto& [k, v] : vars) {
-    const std::string key = "{" + k + "}";
-    for (std::size_t p = pattern.find(key); p != std::string::npos; p = pattern.find(key, p + v.size()))
-      pattern.replace(p, key.size(), v);
-  }
-  return pattern;
-}
-
-std::string join(const std::vector<std::string>& v) {
-  std::string r;
-  for (const auto& s : v) r += (r.empty() ? "" : ", ") + s;
-  return r;
-}
+using util::join;
+using util::substitute;
 
 std::string fmt_time(std::int64_t ns) {
   std::ostringstream o;

@@ -26,6 +26,7 @@
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/strings.hpp"
 #include "graspml/util/parallel.hpp"
 #include "graspml/util/progress.hpp"
 #include "graspml/util/rng.hpp"
@@ -501,11 +502,7 @@ std::vector<Unit> build_units(std::vector<Loaded>& ds, const json& cfg) {
         for (const auto& t : trv) {
           if (!bal.count(t))
             throw DataError(d.path + ":/groups/" + gcol, "no samples with " + gcol + "=" + t + " to train on (values: " +
-                                                             [&] {
-                                                               std::string a;
-                                                               for (const auto& v : values) a += (a.empty() ? "" : ", ") + v;
-                                                               return a;
-                                                             }() + ")");
+                                                             util::join(values) + ")");
           train_rows.insert(train_rows.end(), bal[t].begin(), bal[t].end());
         }
         std::sort(train_rows.begin(), train_rows.end());

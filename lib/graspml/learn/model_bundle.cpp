@@ -34,28 +34,29 @@ void Pipeline::fit_impl(const Matrix& X, const std::vector<int>& y, const FitOpt
   clf_->fit(Z, y, opt);
 }
 
-double Pipeline::probability(const float* x) const {
+namespace {
+/// `use(z)` on the preprocessed row z of x, on the stack for the usual
+/// widths (no allocation per sample on the stream's hot path).
+template <class Use>
+auto with_transformed_row(const Preprocessor& pre, const float* x, Use use) {
   float buf[256];
   std::vector<float> big;
   float* z = buf;
-  if (pre_.output_dim() > 256) {
-    big.resize(pre_.output_dim());
+  if (pre.output_dim() > 256) {
+    big.resize(pre.output_dim());
     z = big.data();
   }
-  pre_.transform_row(x, z);
-  return clf_->probability(z);
+  pre.transform_row(x, z);
+  return use(z);
+}
+}  // namespace
+
+double Pipeline::probability(const float* x) const {
+  return with_transformed_row(pre_, x, [&](const float* z) { return clf_->probability(z); });
 }
 
 int Pipeline::predict(const float* x) const {
-  float buf[256];
-  std::vector<float> big;
-  float* z = buf;
-  if (pre_.output_dim() > 256) {
-    big.resize(pre_.output_dim());
-    z = big.data();
-  }
-  pre_.transform_row(x, z);
-  return clf_->predict(z);
+  return with_transformed_row(pre_, x, [&](const float* z) { return clf_->predict(z); });
 }
 
 nlohmann::json Pipeline::save_state() const { return clf_->save_state(); }
