@@ -45,7 +45,9 @@ static GraspSequence synth(const HandSpec& h, std::size_t i, std::size_t T, util
 int main(int argc, char** argv) {
   std::size_t n = 20000, T = 50;
   std::string dir = std::filesystem::temp_directory_path().string();
+  bool keep = false;  // --keep 1: leave the file, e.g. to time `grasp-ml info` and its HDF5 preflight on it
   for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--keep")) keep = std::strcmp(argv[i + 1], "0") != 0;
     if (!std::strcmp(argv[i], "--sequences")) n = std::stoul(argv[i + 1]);
     if (!std::strcmp(argv[i], "--samples")) T = std::stoul(argv[i + 1]);
     if (!std::strcmp(argv[i], "--dir")) dir = argv[i + 1];
@@ -89,6 +91,9 @@ int main(int argc, char** argv) {
               static_cast<double>(std::filesystem::file_size(path)) / 1e6);
   std::printf("write %.2f s (%.0f seq/s, %.0f MB/s raw)\nread  %.2f s (%.0f seq/s, %.0f MB/s raw)  [checksum %.0f]\n",
               w, n / w, raw_mb / w, r, n / r, raw_mb / r, checksum);
-  std::filesystem::remove(path);
+  if (keep)
+    std::printf("kept %s\n", path.c_str());
+  else
+    std::filesystem::remove(path);
   return 0;
 }

@@ -7,9 +7,8 @@
 # Longer runs: scripts/fuzz.sh 3600 fuzz_data_grasps_h5
 # Runs are deterministic (-seed=1, at most GRASPML_FUZZ_RUNS inputs, default
 # 20000, from a fresh copy of the seed corpus), so CI repeats what a developer
-# ran. Targets in GRASPML_FUZZ_NONGATING report findings without failing the
-# run: the byte-level HDF5 targets, whose open findings are inside libhdf5
-# itself (docs/reliability.md).
+# ran. Every target gates; targets named in GRASPML_FUZZ_NONGATING (empty by
+# default) report findings without failing the run.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$here/setup.sh"
@@ -25,12 +24,15 @@ if [ ${#targets[@]} -eq 0 ]; then
   for f in "$root"/tests/fuzz/fuzz_*.cpp; do targets+=("$(basename "$f" .cpp)"); done
 fi
 built=()
+# The target list is read whole first: `grep -q` on a pipe would stop early
+# and, under pipefail, turn cmake's SIGPIPE into a "missing" target.
+available="$(cmake --build "$dir" --target help)"
 for t in "${targets[@]}"; do
-  if cmake --build "$dir" --target help | grep -q "^$t:"; then built+=("$t"); else echo "fuzz: $t not in this build (module missing), skipped" >&2; fi
+  if grep -q "^$t:" <<<"$available"; then built+=("$t"); else echo "fuzz: $t not in this build (module missing), skipped" >&2; fi
 done
 cmake --build "$dir" -j "$(nproc)" --target "${built[@]}" >&2
 fail=0
-nongating="${GRASPML_FUZZ_NONGATING-fuzz_data_grasps_h5 fuzz_features_table_h5}"
+nongating="${GRASPML_FUZZ_NONGATING-}"
 runs="${GRASPML_FUZZ_RUNS:-20000}"
 for t in "${built[@]}"; do
   work="$dir/corpus/$t"; findings="$dir/findings/$t"
@@ -47,7 +49,7 @@ for t in "${built[@]}"; do
     ls "$findings" >&2
     tail -40 "$dir/$t.log" >&2
     if [[ " $nongating " == *" $t "* ]]; then
-      echo "fuzz: $t is non-gating (known libhdf5 findings, docs/reliability.md)" >&2
+      echo "fuzz: $t is non-gating (GRASPML_FUZZ_NONGATING)" >&2
     else
       fail=1
     fi

@@ -10,6 +10,7 @@ import os
 import random
 import re
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -20,7 +21,7 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from clitest import BIN, CliTest, run  # noqa: E402
+from clitest import BIN, FIXTURES, SRC, CliTest, run  # noqa: E402
 
 KILL_POINTS = int(os.environ.get("GRASPML_KILL_POINTS", "200"))
 
@@ -301,6 +302,46 @@ class DiskFull(CliTest):
         ids2 = check_intact(self, out, seqs)
         self.assertEqual(ids2[-2:], ["s390", "s391"])
 
+
+
+class CorruptHdf5(CliTest):
+    """Files on which Debian's libhdf5 1.10.8 itself crashes or loops forever
+    (found by the byte-level fuzz targets). grasp-ml parses an HDF5 file's
+    structure in a child process first (data/hdf5_preflight.hpp), so each is a
+    clear error naming the file, exit 1, and nothing is written or changed."""
+    SEGV = os.path.join(FIXTURES, "data", "corrupt-hdf5", "grasps-segv-in-H5HG_read.h5")
+    LOOP = os.path.join(FIXTURES, "data", "corrupt-hdf5", "features-loop-in-H5C_protect.h5")
+
+    def test_crash_in_libhdf5_is_a_data_error(self):
+        self.assertFails(["info", self.SEGV], 1, re.escape(self.SEGV) + r": corrupt HDF5 file: libhdf5 crashed \(SIGSEGV")
+        with open(self.SEGV, "rb") as f:
+            p = run("info", "-", input=f.read())
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn(b"libhdf5 crashed", p.stderr)
+
+    def test_no_output_and_no_change_to_the_file(self):
+        bad = self.path("bad.h5")
+        shutil.copyfile(self.SEGV, bad)
+        with open(bad, "rb") as f:
+            before = f.read()
+        self.assertFails(["extract", bad, "-f", "moments", "-o", self.path("out.h5")], 1, "libhdf5 crashed")
+        self.assertNoLeftovers("out.h5")
+        src = os.path.join(SRC, "data", "example_wrt102.jsonl")
+        self.assertFails(["ingest", src, "--hand", "wrt102", "-o", bad, "--append"], 1,
+                         re.escape(bad) + ": corrupt HDF5 file")
+        with open(bad, "rb") as f:
+            self.assertEqual(f.read(), before, "a refused append must not touch the file")
+
+    def test_endless_loop_in_libhdf5_times_out(self):
+        t0 = time.monotonic()
+        p = run("info", self.LOOP, env={"GRASPML_HDF5_PREFLIGHT_TIMEOUT": "2"})
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("did not finish parsing its structure within 2 s", p.stderr)
+        self.assertLess(time.monotonic() - t0, 30)
+        p = run("train", self.LOOP, "-c", "knn", "-o", self.path("m.gmb"), env={"GRASPML_HDF5_PREFLIGHT_TIMEOUT": "2"})
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("did not finish parsing", p.stderr)
+        self.assertNoLeftovers("m.gmb")
 
 if __name__ == "__main__":
     unittest.main()

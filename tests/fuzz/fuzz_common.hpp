@@ -12,8 +12,11 @@
 // under the fuzzer that limit must sit below libFuzzer's own malloc limit
 // (-rss_limit_mb=2048 in scripts/fuzz.sh) so a file declaring huge arrays is
 // the reader's clear error, not a fuzzer out-of-memory report.
+// The HDF5 preflight (data/hdf5_preflight.hpp) must give up on a looping
+// libhdf5 well inside libFuzzer's -timeout=10 (scripts/fuzz.sh).
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
   setenv("GRASPML_MAX_LOAD_BYTES", "268435456", 0);
+  setenv("GRASPML_HDF5_PREFLIGHT_TIMEOUT", "0.5", 0);
   return 0;
 }
 

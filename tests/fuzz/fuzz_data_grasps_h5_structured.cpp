@@ -1,6 +1,6 @@
 // Structure-aware fuzzing of the grasps.h5 reader (issue 13). The byte-level
 // target (fuzz_data_grasps_h5) mostly exercises libhdf5's own parser, whose
-// open findings are not ours (tests/fuzz/known-libhdf5/). This target instead
+// crashes and hangs are contained by the preflight check (docs/reliability.md). This target instead
 // reads the fuzz input as a recipe and writes, through the HDF5 API, a file
 // that HDF5 itself considers well formed but whose *contents* break the
 // schema v1 contract (docs/data-format.md) in every way a foreign writer

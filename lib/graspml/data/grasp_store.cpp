@@ -12,6 +12,7 @@
 #include <sstream>
 #include <unordered_set>
 
+#include "graspml/data/hdf5_preflight.hpp"
 #include "graspml/data/hdf5_util.hpp"
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/error.hpp"
@@ -37,6 +38,7 @@ Handle open_image(const std::vector<char>& image, const std::string& name) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
   H5Pset_fapl_core(fapl, 1 << 20, 0);
   H5Pset_file_image(fapl, const_cast<char*>(image.data()), image.size());
+  h5::preflight_image(std::string_view(image.data(), image.size()), name);
   hid_t f = H5Fopen("memory.h5", H5F_ACC_RDONLY, fapl);
   if (f < 0) throw FormatError(name, "not a readable HDF5 file (truncated or corrupt)");
   return Handle(f);
@@ -54,6 +56,7 @@ Handle open_readonly(const std::string& path, std::vector<char>* image) {
   if (fs::is_directory(path, ec)) throw IoError(path + ": is a folder, expected an HDF5 file");
   htri_t is = H5Fis_hdf5(path.c_str());
   if (is == 0) throw FormatError(path, "not an HDF5 file (expected a grasp-ml HDF5 file)");
+  h5::preflight(path, path);
   hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (f < 0) throw FormatError(path, "cannot open as HDF5 (truncated or corrupt file, or locked by a writer)");
   return Handle(f);

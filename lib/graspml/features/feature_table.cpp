@@ -8,6 +8,7 @@
 #include <cstring>
 #include <functional>
 
+#include "graspml/data/hdf5_preflight.hpp"
 #include "graspml/features/compensation.hpp"
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/error.hpp"
@@ -119,6 +120,7 @@ struct Reader {
       Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
       H5Pset_fapl_core(fapl, 1 << 20, 0);
       H5Pset_file_image(fapl, image.data(), image.size());
+      data::h5::preflight_image(image, file);
       f = Hid(H5Fopen("stdin.h5", H5F_ACC_RDONLY, fapl), H5Fclose);
       if (!f.ok()) throw FormatError(file, "standard input is not an HDF5 file");
     } else {
@@ -126,6 +128,7 @@ struct Reader {
       if (!probe) throw IoError("cannot open '" + path + "': " + std::strerror(errno));
       std::fclose(probe);
       if (H5Fis_hdf5(path.c_str()) <= 0) throw FormatError(file, "not an HDF5 file");
+      data::h5::preflight(path, file);
       f = Hid(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
       if (!f.ok()) throw IoError("cannot open HDF5 file '" + path + "'");
     }

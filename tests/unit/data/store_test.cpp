@@ -170,3 +170,71 @@ TEST(GraspStore, FrozenSchemaV1FileKeepsLoading) {
   EXPECT_EQ(g2.tactile[0][7], 4095.0f);
   EXPECT_EQ(g2.joints[1], 59.0f);
 }
+
+// ---------------------------------------------------------------- preflight
+
+#include <cstdlib>
+
+#include "graspml/data/hdf5_preflight.hpp"
+
+namespace {
+std::string corrupt(const char* name) { return std::string(GRASPML_FIXTURES) + "/data/corrupt-hdf5/" + name; }
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const FormatError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(HdfPreflight, EveryKnownLibhdf5CrashIsContained) {
+  // One file per crash the byte-level fuzz targets found; in one of them the
+  // root's object header is unreadable, so a walk with H5Ovisit saw nothing
+  // and the reader crashed in-process afterwards.
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(std::string(GRASPML_FIXTURES) + "/data/corrupt-hdf5")) {
+    const std::string f = e.path().string();
+    if (e.path().filename().string().rfind("grasps-segv-", 0) != 0) continue;
+    ++files;
+    const std::string msg = error_of([&] { GraspFileReader r(f); });
+    EXPECT_NE(msg.find(f + ": corrupt HDF5 file: libhdf5 crashed"), std::string::npos) << f << ": " << msg;
+  }
+  EXPECT_GE(files, 2);
+}
+
+TEST(HdfPreflight, CrashInsideLibhdf5IsAFormatErrorNamingTheFile) {
+  // This file makes Debian's libhdf5 1.10.8 dereference a bad global-heap
+  // address (SIGSEGV in H5HG_read) while reading the vlen 'format' attribute.
+  const std::string f = corrupt("grasps-segv-in-H5HG_read.h5");
+  const std::string msg = error_of([&] { GraspFileReader r(f); });
+  EXPECT_NE(msg.find(f), std::string::npos) << msg;
+  EXPECT_NE(msg.find("libhdf5 crashed (SIGSEGV"), std::string::npos) << msg;
+  // The same bytes through the in-memory path (stdin).
+  std::ifstream in(f, std::ios::binary);
+  std::vector<char> image((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string msg2 = error_of([&] { GraspFileReader::from_memory(image, "piped.h5"); });
+  EXPECT_NE(msg2.find("piped.h5: corrupt HDF5 file: libhdf5 crashed"), std::string::npos) << msg2;
+}
+
+TEST(HdfPreflight, EndlessLoopInsideLibhdf5TimesOut) {
+  // libhdf5 loops forever in H5C_protect on this file's global heap.
+  setenv("GRASPML_HDF5_PREFLIGHT_TIMEOUT", "1", 1);
+  const std::string f = corrupt("features-loop-in-H5C_protect.h5");
+  const std::string msg = error_of([&] { GraspFileReader r(f); });
+  unsetenv("GRASPML_HDF5_PREFLIGHT_TIMEOUT");
+  EXPECT_NE(msg.find("did not finish parsing its structure within 1 s"), std::string::npos) << msg;
+}
+
+TEST(HdfPreflight, WalkReadsEveryObjectOfAValidFile) {
+  // The frozen v1 fixture: /, /samples, /samples/time, /samples/joints,
+  // /samples/tactile, two pads, /sequences and its ten datasets.
+  const std::string f = std::string(GRASPML_FIXTURES) + "/data/grasps_v1.h5";
+  const std::size_t n = h5::walk_structure(f, nullptr, 1u << 20);
+  EXPECT_GE(n, 15u);
+  EXPECT_NO_THROW(h5::preflight(f, f));
+  GraspFileReader r(f);
+  EXPECT_EQ(r.sequence_count(), 2u);
+}

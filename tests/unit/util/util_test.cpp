@@ -131,3 +131,45 @@ TEST(LoadLimit, CheckedProductAndEnvironmentOverride) {
   EXPECT_GT(util::max_load_bytes(), 1000u);
   ::unsetenv("GRASPML_MAX_LOAD_BYTES");
 }
+
+// ---------------------------------------------------------------- isolation
+
+#include <csignal>
+
+#include "graspml/util/isolate.hpp"
+
+namespace {
+using graspml::util::IsolatedOutcome;
+using graspml::util::run_isolated;
+using namespace std::chrono_literals;
+}  // namespace
+
+TEST(Isolation, ReportsFinishThrowCrashExitAndTimeout) {
+  int parent_value = 1;
+  auto ok = run_isolated([&] { parent_value = 2; }, 5s);
+  EXPECT_EQ(ok.kind, IsolatedOutcome::Kind::Finished);
+  EXPECT_EQ(parent_value, 1) << "the work runs in the child: the parent's memory is untouched";
+
+  auto threw = run_isolated([] { throw std::runtime_error("bad heap id"); }, 5s);
+  EXPECT_EQ(threw.kind, IsolatedOutcome::Kind::Threw);
+  EXPECT_EQ(threw.message, "bad heap id");
+
+  auto segv = run_isolated([] { std::raise(SIGSEGV); }, 5s);
+  EXPECT_EQ(segv.kind, IsolatedOutcome::Kind::Crashed);
+  EXPECT_EQ(segv.signal, SIGSEGV);
+  EXPECT_NE(graspml::util::signal_description(segv.signal).find("SIGSEGV"), std::string::npos);
+
+  auto exited = run_isolated([] { std::_Exit(3); }, 5s);
+  EXPECT_EQ(exited.kind, IsolatedOutcome::Kind::Crashed);
+  EXPECT_NE(exited.message.find("status 3"), std::string::npos);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  auto hang = run_isolated(
+      [] {
+        for (volatile int i = 0;; i = i + 1) {
+        }
+      },
+      300ms);
+  EXPECT_EQ(hang.kind, IsolatedOutcome::Kind::TimedOut);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s) << "the endless child is killed at the timeout";
+}
