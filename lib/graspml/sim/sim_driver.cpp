@@ -601,28 +601,50 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
     const double cosang = std::clamp((Rd[0] + Rd[4] + Rd[8] - 1) / 2, -1.0, 1.0);
     out.rotation_deg = std::max(out.rotation_deg, std::acos(cosang) / kDeg);
   };
+  // Once the object has moved twice the label thresholds its quality is 0
+  // whatever follows (quality = 1 − ratio/2, clamped), so the rest of the
+  // protocol cannot change label or quality: the trial ends there. Unstable
+  // grasps mostly end during the lift, which spares the rotations' 2.4 s of
+  // simulated time (docs/record.md, benchmark). Samples are recorded only up
+  // to the end of closing, so the sequence is the same either way.
+  const double max_shift = P("max_shift"), max_rot = P("max_rotation_deg");
+  const bool cut_lost = pr.value("stop_when_lost", true);
+  struct Lost {};
+  auto lost = [&] { return std::max(out.shift / max_shift, out.rotation_deg / max_rot) >= 2.0; };
   int tick = 0;
   auto tracked = [&](double T, const std::function<void(double)>& ctl) {
     run_for(T, [&](double u) {
       ctl(u);
-      if (++tick % 5 == 0) track();
+      if (++tick % 5 == 0) {
+        track();
+        if (cut_lost && lost()) throw Lost{};
+      }
     });
   };
-  // 5. Lift.
   const double lift_h = P("lift_height");
-  tracked(P("lift_time"), [&](double u) { d->ctrl[I.a_lift] = lift_h * smoothstep(u); });
-  // 6. Rotate ±angle about each axis (thesis: ±90° about two axes): 0 → +a → -a → 0.
-  const double ang = P("rotate_deg") * kDeg, Tr = P("rotate_time");
-  for (const auto& ax : pr.value("rotate_axes", std::vector<std::string>{"x", "y"})) {
-    const int a = ax == "x" ? I.a_rotx : ax == "y" ? I.a_roty : -1;
-    if (a < 0) throw UsageError("protocol.rotate_axes: axis '" + ax + "' is not x or y");
-    tracked(Tr, [&](double u) { d->ctrl[a] = ang * smoothstep(u); });
-    tracked(2 * Tr, [&](double u) { d->ctrl[a] = ang * (1 - 2 * smoothstep(u)); });
-    tracked(Tr, [&](double u) { d->ctrl[a] = -ang * (1 - smoothstep(u)); });
+  const std::vector<std::string> axes = pr.value("rotate_axes", std::vector<std::string>{"x", "y"});
+  for (const auto& ax : axes)
+    if (ax != "x" && ax != "y") throw UsageError("protocol.rotate_axes: axis '" + ax + "' is not x or y");
+  bool ended_early = false;
+  try {
+    // 5. Lift.
+    tracked(P("lift_time"), [&](double u) { d->ctrl[I.a_lift] = lift_h * smoothstep(u); });
+    // 6. Rotate ±angle about each axis (thesis: ±90° about two axes): 0 → +a → -a → 0.
+    const double ang = P("rotate_deg") * kDeg, Tr = P("rotate_time");
+    for (const auto& ax : axes) {
+      const int a = ax == "x" ? I.a_rotx : I.a_roty;
+      tracked(Tr, [&](double u) { d->ctrl[a] = ang * smoothstep(u); });
+      tracked(2 * Tr, [&](double u) { d->ctrl[a] = ang * (1 - 2 * smoothstep(u)); });
+      tracked(Tr, [&](double u) { d->ctrl[a] = -ang * (1 - smoothstep(u)); });
+    }
+    tracked(P("final_hold"), [&](double) {});
+    track();
+  } catch (const Lost&) {
+    ended_early = true;
   }
-  tracked(P("final_hold"), [&](double) {});
-  track();
-  out.lifted = d->xpos[3 * I.b_obj + 2] - z0 > 0.5 * lift_h;
+  // Lifted: the object went up with the hand and is still up (an object lost
+  // on the way is not).
+  out.lifted = !ended_early && d->xpos[3 * I.b_obj + 2] - z0 > 0.5 * lift_h;
 
   // Contact-buffer overflow or a blown-up simulation: this grasp is invalid.
   const int nfull = d->warning[mjWARN_CONTACTFULL].number, ncfull = d->warning[mjWARN_CNSTRFULL].number;
@@ -641,7 +663,6 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
     return out;
   }
 
-  const double max_shift = P("max_shift"), max_rot = P("max_rotation_deg");
   const double ratio = std::max(out.shift / max_shift, out.rotation_deg / max_rot);
   out.quality = out.lifted ? std::clamp(1.0 - 0.5 * ratio, 0.0, 1.0) : 0.0;
 
@@ -673,6 +694,7 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
                {"shift_mm", r6(out.shift * 1000)},
                {"rotation_deg", r6(out.rotation_deg)},
                {"lifted", out.lifted},
+               {"protocol_completed", !ended_early},
                {"close_time", r6(tc)},
                {"taxels_loaded", out.contacts_sensed},
                {"unsensed_contact", unsensed},
