@@ -12,6 +12,7 @@
 #include "graspml/data/hdf5_util.hpp"
 #include "graspml/util/error.hpp"
 #include "graspml/util/isolate.hpp"
+#include "graspml/util/memory.hpp"
 
 namespace graspml::data::h5 {
 
@@ -94,7 +95,11 @@ void read_dataset(hid_t dset, WalkState& st) {
   if (row == 0 || dims[0] == 0) return;
   const hsize_t row_bytes = row * size;
   const hsize_t per_slab = std::max<hsize_t>(1, kSlabBytes / std::max<hsize_t>(row_bytes, 1));
-  if (row_bytes > (hsize_t(256) << 20)) return;  // one row beyond 256 MiB: the reader's size check refuses it
+  // Declared sizes beyond what a reader may allocate are refused by the
+  // reader's own size check (util/memory.hpp), so walking them would only
+  // spend the time limit on a fill value or absent variable-length data.
+  if (row_bytes > (hsize_t(256) << 20)) return;
+  if (util::checked_product(dims[0], row_bytes) > util::max_load_bytes()) return;
   std::vector<unsigned char> buf(static_cast<std::size_t>(per_slab * row_bytes));
   std::vector<hsize_t> start(dims.size(), 0), count(dims);
   for (hsize_t r0 = 0; r0 < dims[0]; r0 += per_slab) {
