@@ -1,7 +1,7 @@
 // grasp-ml action: embodiment-independent grasp actions (thesis chapter 3).
 //   action validate FILE.xml                      check an abstract state machine
 //   action translate FILE.xml --platform P        print the CSM and the fall-backs
-//   action run FILE.xml --platform kin:3f         execute it; run log JSON + Fig. 3.14 PNG
+//   action run FILE.xml --platform sim:3f [--stability model.gmb]   execute it; run log JSON + Fig. 3.14 PNG
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -11,6 +11,8 @@
 #include "graspml/action/platforms.hpp"
 #include "graspml/action/plot.hpp"
 #include "graspml/action/runtime.hpp"
+#include "graspml/action/sim_platform.hpp"
+#include "graspml/learn/model_bundle.hpp"
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
@@ -36,6 +38,7 @@ nlohmann::json platform_config(const ActionOptions& o) {
   if (o.object_mass) {
     if (*o.object_mass <= 0) throw UsageError("--object-mass must be positive");
     cfg["kin_world"]["object_mass"] = *o.object_mass;
+    cfg["sim_world"]["object_mass"] = *o.object_mass;
   }
   return cfg;
 }
@@ -69,27 +72,25 @@ void run_translate(const ActionOptions& o) {
 }
 
 void run_run(const ActionOptions& o) {
-  if (!o.stability.empty())
-    throw UsageError("--stability: model-bundle grasp_stable/grasp_lost conditions are not implemented yet; "
-                     "omit it to use the tactile total-force rule");
   if (o.dt <= 0 || o.max_time <= 0) throw UsageError("--dt and --max-time must be positive");
   const auto m = action::load_asm_file(o.file);
   const auto cfg = platform_config(o);
-  auto p = action::make_platform(o.platform, cfg);
-  if (!p.runnable)
-    throw UsageError("platform '" + o.platform + "': the MuJoCo-backed runtime is not implemented yet; run on kin:" +
-                     p.spec.name + " (deterministic kinematic world) — translate works for sim:*");
+  std::shared_ptr<const learn::ModelBundle> bundle;
+  if (!o.stability.empty()) bundle = std::make_shared<learn::ModelBundle>(learn::load_model_bundle(o.stability));
+  auto p = action::make_platform(o.platform, cfg, bundle, o.stability);
   auto csm = action::translate(m, *p.factory);
-  const auto wcfg = action::KinWorldConfig::from_json(cfg.value("kin_world", nlohmann::json::object()), "platforms.json:kin_world");
-  action::KinWorld world(p.spec, m.object, wcfg);
+  auto world = action::make_world(p, m.object);
   action::RunOptions ro;
   ro.dt = o.dt;
   ro.max_time = o.max_time;
-  const auto rep = action::run_csm(csm, world, ro);
+  const auto rep = action::run_csm(csm, *world, ro);
   auto log = rep.to_json(csm);
   log["file"] = o.file;
   log["declared_mass"] = *m.object.weight;
-  log["actual_mass"] = world.actual_mass();
+  const auto info = world->info();
+  log["actual_mass"] = info.at("actual_mass");
+  log["world"] = info;
+  if (!o.stability.empty()) log["stability_model"] = o.stability;
   // Write both outputs only after the run finished; each is atomic.
   if (!o.log.empty()) util::write_text_atomic(o.log, log.dump(1) + "\n");
   if (!o.plot.empty())
@@ -98,7 +99,7 @@ void run_run(const ActionOptions& o) {
     log.erase("trace");
     std::cout << log.dump(2) << "\n";
   } else {
-    std::cout << "platform " << o.platform << ", object mass " << world.actual_mass() << " kg (declared "
+    std::cout << "platform " << o.platform << ", object mass " << info.at("actual_mass").get<double>() << " kg (declared "
               << *m.object.weight << " kg)\n";
     for (const auto& v : rep.visits) {
       std::printf("  %7.2f s  %-18s", v.enter, v.state.c_str());
@@ -122,9 +123,9 @@ void add_common(CLI::App* c, ActionOptions& o, bool platform) {
   c->add_option("file", o.file, "abstract state machine (XML, thesis Fig. 3.5)")->required();
   c->add_flag("--json", o.json, "machine-readable output");
   if (!platform) return;
-  c->add_option("--platform", o.platform, "kin:pjg, kin:3f (kinematic world), sim:pjg, sim:3f (translate only)");
+  c->add_option("--platform", o.platform, "kin:pjg, kin:3f (kinematic world), sim:pjg, sim:3f (MuJoCo simulation)");
   c->add_option("--config", o.config, "platform capabilities (default: configs/actions/platforms.json)");
-  c->add_option("--set", o.sets, "override a platform value, e.g. --set 3f.grip_safety=3 or kin_world.object_mass=1.5");
+  c->add_option("--set", o.sets, "override a platform value, e.g. --set 3f.grip_safety=3 kin_world.object_mass=1.5 or sim_world.timestep=0.001");
 }
 
 }  // namespace
@@ -142,13 +143,15 @@ void register_action(CLI::App& parent) {
   auto* r = a->add_subcommand("run", "run an ASM on a platform to its end state; run log JSON and Fig. 3.14 plot");
   add_common(r, *opt, true);
   r->add_option("--object-mass", opt->object_mass, "actual object mass in kg (3.4.2: heavier than declared -> grasp_lost)");
-  r->add_option("--stability", opt->stability, "model bundle for grasp_stable/grasp_lost (not implemented yet)");
+  r->add_option("--stability", opt->stability, "model bundle (grasp-ml train) for grasp_stable/grasp_lost instead of the tactile force rule; sim:* only, trained for the same hand");
   r->add_option("--log", opt->log, "run log JSON: states, transitions, times, sensor traces");
   r->add_option("--plot", opt->plot, "PNG: total tactile force with state changes (Fig. 3.14)");
   r->add_option("--dt", opt->dt, "control period [s]");
   r->add_option("--max-time", opt->max_time, "give up after this many seconds (outcome time_limit, exit 1)");
-  r->footer("Example: grasp-ml action run configs/actions/pick_and_place.xml --platform kin:pjg --object-mass 1.5 "
-            "--log run.json --plot run.png");
+  r->footer("Examples:\n"
+            "  grasp-ml action run configs/actions/pick_and_place.xml --platform sim:3f --log run.json --plot run.png\n"
+            "  grasp-ml action run configs/actions/pick_and_place.xml --platform sim:pjg --object-mass 1.5 --plot fail.png\n"
+            "  grasp-ml action run configs/actions/pick_and_place.xml --platform sim:pjg --stability model.gmb");
   r->callback([opt] { run_run(*opt); });
 }
 

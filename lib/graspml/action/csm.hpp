@@ -105,14 +105,16 @@ ActuatorCommand arbitrate(const std::vector<ControlOutput>& outputs, ControlType
 // ---------------------------------------------------------------- actuators
 
 /// Arm actuator interface (Fig. 3.11): a Cartesian position target for the
-/// tool point (x y z, m) at a speed limit (m/s).
+/// tool point (x y z, m) at a speed limit (m/s), DOFs 0-3, and the hand's yaw
+/// about the vertical (rad), DOF 4, on arms that have a yaw joint.
 class ArmActuator {
  public:
   virtual ~ArmActuator() = default;
   virtual void command(const ActuatorCommand& target_xyz_speed) = 0;
 };
 /// Hand actuator interface: one aperture target per hand DOF (m from the
-/// hand axis; 0 = closed).
+/// hand axis; 0 = closed). A simulated hand (sim_platform.hpp) has twice as
+/// many: the openings, then each DOF's contact force limit in N.
 class HandActuator {
  public:
   virtual ~HandActuator() = default;

@@ -438,18 +438,4 @@ void KinWorld::step(double dt) {
   t_ += dt;
 }
 
-Platform make_platform(const std::string& id, const nlohmann::json& config) {
-  const auto colon = id.find(':');
-  const std::string backend = colon == std::string::npos ? "" : id.substr(0, colon);
-  const std::string hand = colon == std::string::npos ? id : id.substr(colon + 1);
-  if ((backend != "kin" && backend != "sim") || (hand != "pjg" && hand != "3f"))
-    throw UsageError("unknown platform '" + id + "'; expected kin:pjg, kin:3f, sim:pjg or sim:3f");
-  if (!config.contains(hand)) throw DataError("platforms.json", "no section '" + hand + "'");
-  Platform p;
-  p.spec = PlatformSpec::from_json(hand, config[hand], "platforms.json:" + hand);
-  p.factory = std::make_unique<HandArmFactory>(p.spec, id);
-  p.runnable = backend == "kin";
-  return p;
-}
-
 }  // namespace graspml::action

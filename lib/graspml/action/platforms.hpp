@@ -13,6 +13,10 @@
 
 #include "graspml/action/runtime.hpp"
 
+namespace graspml::learn {
+struct ModelBundle;
+}
+
 namespace graspml::action {
 
 /// A hand+arm platform: capabilities and the thresholds of its conditions.
@@ -80,6 +84,7 @@ class KinWorld : public World {
   /// Object base position (for tests).
   const std::array<double, 3>& object_position() const { return obj_; }
   double actual_mass() const { return mass_; }
+  nlohmann::json info() const override { return {{"actual_mass", mass_}}; }
 
  private:
   struct ArmPort : ArmActuator {
@@ -108,15 +113,25 @@ class KinWorld : public World {
   double t_ = 0;
 };
 
-/// A platform ready to translate and run: its factory and, for kin:*, a world.
+/// A platform ready to translate and run: its factory, its spec and the
+/// configuration its world is built from (make_world, sim_platform.hpp).
 struct Platform {
-  std::unique_ptr<HandArmFactory> factory;
+  std::unique_ptr<PlatformFactory> factory;
   PlatformSpec spec;
-  bool runnable = false;  ///< false for sim:* (MuJoCo backend not written yet)
+  std::string id;       ///< e.g. "sim:3f"
+  std::string backend;  ///< "kin" (kinematic world) or "sim" (MuJoCo)
+  nlohmann::json config;
+  bool runnable = true;
 };
 
-/// "kin:pjg", "kin:3f" (kinematic world) or "sim:pjg", "sim:3f" (same factory;
-/// translation only). `config` = platforms.json content. UsageError otherwise.
-Platform make_platform(const std::string& id, const nlohmann::json& config);
+/// "kin:pjg", "kin:3f" (sections pjg, 3f and the kinematic world) or
+/// "sim:pjg", "sim:3f" (sections sim_pjg, sim_3f and the MuJoCo world).
+/// `config` = platforms.json content. UsageError for another id. With a
+/// `stability` bundle, grasp_stable / grasp_lost use its classifier; the
+/// bundle's hand must be the platform's (DataError naming both otherwise);
+/// kin platforms have no taxel arrays to feed it (UsageError).
+/// Defined in sim_platform.cpp, which knows both backends.
+Platform make_platform(const std::string& id, const nlohmann::json& config,
+                       std::shared_ptr<const learn::ModelBundle> stability = nullptr, const std::string& stability_path = "");
 
 }  // namespace graspml::action

@@ -5,6 +5,9 @@
 
 namespace graspml::action {
 
+// x y z, speed, and yaw (used by the sim arm; the kinematic arm ignores it).
+constexpr std::size_t kArmDofs = 5;
+
 RunReport run_csm(ConcreteStateMachine& csm, World& world, const RunOptions& opt) {
   RunReport rep;
   SensorBus bus;
@@ -78,7 +81,7 @@ RunReport run_csm(ConcreteStateMachine& csm, World& world, const RunOptions& opt
     record();  // one sample per step, in the state that acts during it
     std::vector<ControlOutput> outs;
     for (auto& c : st.controllers) outs.push_back(c->control(bus));
-    world.arm().command(arbitrate(outs, ControlType::ArmCartesian, 4));
+    world.arm().command(arbitrate(outs, ControlType::ArmCartesian, kArmDofs));
     world.hand().command(arbitrate(outs, ControlType::Hand, world.hand().dofs()));
     world.step(opt.dt);
     ++step;

@@ -3,6 +3,7 @@
 /// until an end state, synchronising controllers, arbitrator, actuators and
 /// transitions, and reports the traversed states with times (and, for
 /// failure analysis as in 3.4.2, sensor traces).
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,8 @@ class World {
   virtual ArmActuator& arm() = 0;
   virtual HandActuator& hand() = 0;
   virtual void step(double dt) = 0;
+  /// Facts about the world for the run log (e.g. the actual object mass).
+  virtual nlohmann::json info() const { return nlohmann::json::object(); }
 };
 
 struct RunOptions {

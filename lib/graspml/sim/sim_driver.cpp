@@ -686,3 +686,12 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
 }
 
 }  // namespace graspml::sim
+
+// Shared with arm_sim.cpp (mjcf_compile.hpp): the same handlers and VFS loader.
+#include "graspml/sim/mjcf_compile.hpp"
+namespace graspml::sim {
+mjModel* compile_mjcf(const std::string& xml) {
+  install_mujoco_handlers();
+  return load_mjcf(xml);
+}
+}  // namespace graspml::sim
