@@ -58,7 +58,9 @@ void run_validate(const ActionOptions& o) {
 
 void run_translate(const ActionOptions& o) {
   const auto m = action::load_asm_file(o.file);
-  auto p = action::make_platform(o.platform, platform_config(o));
+  std::shared_ptr<const learn::ModelBundle> bundle;
+  if (!o.stability.empty()) bundle = std::make_shared<learn::ModelBundle>(learn::load_model_bundle(o.stability));
+  auto p = action::make_platform(o.platform, platform_config(o), bundle, o.stability);
   const auto csm = action::translate(m, *p.factory);
   if (o.json) {
     std::cout << nlohmann::json{{"platform", csm.report.platform}, {"grip_force", csm.report.grip_force},
@@ -90,7 +92,10 @@ void run_run(const ActionOptions& o) {
   const auto info = world->info();
   log["actual_mass"] = info.at("actual_mass");
   log["world"] = info;
-  if (!o.stability.empty()) log["stability_model"] = o.stability;
+  if (p.stability) {
+    log["stability"] = p.stability->trace_json();
+    log["stability"]["file"] = o.stability;
+  }
   // Write both outputs only after the run finished; each is atomic.
   if (!o.log.empty()) util::write_text_atomic(o.log, log.dump(1) + "\n");
   if (!o.plot.empty())
@@ -143,6 +148,7 @@ void register_action(CLI::App& parent) {
   auto* r = a->add_subcommand("run", "run an ASM on a platform to its end state; run log JSON and Fig. 3.14 plot");
   add_common(r, *opt, true);
   r->add_option("--object-mass", opt->object_mass, "actual object mass in kg (3.4.2: heavier than declared -> grasp_lost)");
+  t->add_option("--stability", opt->stability, "translate with the model bundle's grasp_stable/grasp_lost (see run)");
   r->add_option("--stability", opt->stability, "model bundle (grasp-ml train) for grasp_stable/grasp_lost instead of the tactile force rule; sim:* only, trained for the same hand");
   r->add_option("--log", opt->log, "run log JSON: states, transitions, times, sensor traces");
   r->add_option("--plot", opt->plot, "PNG: total tactile force with state changes (Fig. 3.14)");

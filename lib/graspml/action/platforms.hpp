@@ -19,6 +19,8 @@ struct ModelBundle;
 
 namespace graspml::action {
 
+class BundleStability;  // sim_platform.hpp
+
 /// A hand+arm platform: capabilities and the thresholds of its conditions.
 struct PlatformSpec {
   std::string name;  ///< "pjg" or "3f"
@@ -122,6 +124,8 @@ struct Platform {
   std::string backend;  ///< "kin" (kinematic world) or "sim" (MuJoCo)
   nlohmann::json config;
   bool runnable = true;
+  /// With --stability: the on-line classifier its conditions share (sim_platform.hpp).
+  std::shared_ptr<BundleStability> stability;
 };
 
 /// "kin:pjg", "kin:3f" (sections pjg, 3f and the kinematic world) or

@@ -169,6 +169,7 @@ class SimGraspController : public PrimitiveController {
     history_.clear();
     touched_.assign(spec_.hand_dofs, hold_);
     if (stability_ && !hold_) stability_->begin();  // a grasp's sequence starts before contact, as recorded
+    if (stability_ && hold_) stability_->latch();
   }
   ControlOutput control(const SensorBus& bus) override {
     if (stability_) stability_->observe(bus);
@@ -325,9 +326,14 @@ BundleStability::BundleStability(std::shared_ptr<const learn::ModelBundle> bundl
 
 BundleStability::~BundleStability() = default;
 
+void BundleStability::latch() {
+  if (latched_ < 0) latched_ = label_ == 1 ? 1 : 0;
+}
+
 void BundleStability::begin() {
   impl_->proc->begin("action");
   label_ = -1;
+  latched_ = -1;
   unstable_run_ = 0;
   probability_ = 0;
   last_clock_ = -1;
@@ -351,6 +357,20 @@ void BundleStability::observe(const SensorBus& bus) {
   probability_ = impl_->last.value("probability", 0.0);
   unstable_run_ = label_ == 1 ? 0 : unstable_run_ + 1;
   ++samples_;
+  trace_t_.push_back(clock);
+  trace_p_.push_back(probability_);
+  trace_l_.push_back(label_);
+}
+
+std::string BundleStability::sample_mode() const {
+  return impl_->bundle->extraction.value("samples", nlohmann::json::object()).value("mode", std::string("last"));
+}
+
+bool BundleStability::per_sample() const { return sample_mode() == "all"; }
+
+nlohmann::json BundleStability::trace_json() const {
+  return {{"model", describe()}, {"sample_mode", sample_mode()}, {"time", trace_t_}, {"probability", trace_p_},
+          {"label", trace_l_}};
 }
 
 std::string BundleStability::describe() const {
@@ -460,7 +480,9 @@ std::unique_ptr<TransitionCondition> SimFactory::condition(const ConditionReques
       if (stability_) {
         auto st = stability_;
         return std::make_unique<RuleCondition>(
-            nlohmann::json{{"condition", "grasp_stable"}, {"rule", "classifier says stable at the current sample"},
+            nlohmann::json{{"condition", "grasp_stable"},
+                           {"rule", st->per_sample() ? "classifier says stable at the current sample"
+                                                     : "classifier says stable at the end of closing"},
                            {"model", st->describe()}},
             [st](const SensorBus& b) {
               st->observe(b);
@@ -474,7 +496,11 @@ std::unique_ptr<TransitionCondition> SimFactory::condition(const ConditionReques
           [thr, all_touch](const SensorBus& b) { return all_touch(b) && b.scalar("tactile_total_force") >= thr; });
     }
     case ConditionKind::GraspLost: {
-      if (stability_) {
+      if (stability_ && !stability_->per_sample())
+        rep.fallback(r.transition, "grasp_lost: the stability model was trained on one sample per grasp (" +
+                                       stability_->sample_mode() +
+                                       "), not on held objects: tactile total-force rule");
+      if (stability_ && stability_->per_sample()) {
         auto st = stability_;
         return std::make_unique<RuleCondition>(
             nlohmann::json{{"condition", "grasp_lost"},
@@ -794,9 +820,11 @@ Platform make_platform(const std::string& id, const nlohmann::json& config,
   std::shared_ptr<BundleStability> st;
   if (stability)
     st = std::make_shared<BundleStability>(std::move(stability), sim_hand_spec(hand),
-                                           (stability_path.empty() ? "model" : stability_path) + " on " + id,
+                                           "--stability " + (stability_path.empty() ? std::string("model") : stability_path) +
+                                               " (platform " + id + ")",
                                            hp.unstable_samples);
   p.factory = std::make_unique<SimFactory>(p.spec, hp, id, st);
+  p.stability = st;
   return p;
 }
 

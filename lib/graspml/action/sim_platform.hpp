@@ -17,9 +17,15 @@
 ///   tared at the start], hardware_status [1 after a simulation fault], object_height
 ///   [ground truth for logs; no controller or condition reads it].
 /// grasp_stable / grasp_lost use the tactile total-force rule, or with a
-/// model bundle (`--stability`) the classifier of `grasp-ml train` fed
-/// on-line through temporal::StreamProcessor with the same samples `record`
-/// stores (taxel counts and joints at 100 Hz from the start of the grasp).
+/// model bundle (`--stability`) its classifier, fed on-line through
+/// temporal::StreamProcessor with the samples `record` stores (taxel counts
+/// and joints at 100 Hz from the start of the grasp state, i.e. before
+/// contact). grasp_stable = the classifier says stable at the current sample;
+/// together with success (the guarded close has settled) that is the end of
+/// closing, the sample a `grasp-ml train` bundle was trained on; such a
+/// one-shot verdict then stands while the object is transported. grasp_lost
+/// uses the classifier only for a bundle trained on every sample (eval
+/// --continuous), else the force rule (a listed fall-back).
 /// Parameters: configs/actions/platforms.json sections sim_pjg, sim_3f, sim_world.
 #include <array>
 #include <memory>
@@ -77,18 +83,33 @@ class BundleStability {
   ~BundleStability();
   void begin();
   void observe(const SensorBus& bus);
-  bool stable() const { return label_ == 1; }
+  /// Called when the transport begins: a one-shot bundle's verdict at the end
+  /// of closing (the last sample observed) stands for the rest of the grasp.
+  void latch();
+  /// Per-sample bundle: the current sample's label. One-shot bundle: the
+  /// latched verdict once transporting, else the current sample's label.
+  bool stable() const { return latched_ >= 0 && !per_sample() ? latched_ == 1 : label_ == 1; }
   bool lost() const { return unstable_run_ >= unstable_samples_; }
   double probability() const { return probability_; }
   std::size_t samples() const { return samples_; }
   std::string describe() const;
+  /// The bundle's extraction sample mode: "all" for a model trained on every
+  /// sample of a grasp (grasp-ml eval --continuous --save-model, thesis 4.3),
+  /// which may judge a held object; else ("last": grasp-ml train, 4.2) it was
+  /// trained on the end of closing only.
+  std::string sample_mode() const;
+  bool per_sample() const;
+  /// Every classified sample: time, probability, label (for the run log).
+  nlohmann::json trace_json() const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  int label_ = -1, unstable_run_ = 0, unstable_samples_;
+  int label_ = -1, unstable_run_ = 0, unstable_samples_, latched_ = -1;
   double probability_ = 0, last_clock_ = -1;
   std::size_t samples_ = 0;
+  std::vector<double> trace_t_, trace_p_;
+  std::vector<int> trace_l_;
 };
 
 /// Factory of a sim platform (3.3 TRANSLATOR).

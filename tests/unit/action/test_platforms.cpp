@@ -45,8 +45,8 @@ std::string cylindrical_asm() {
 
 TEST(Translate, SameAsmBothPlatformsWithFallbacks) {
   const auto m = load_asm_file(kPickAndPlace);
-  auto pjg = make_platform("sim:pjg", config());
-  auto f3 = make_platform("sim:3f", config());
+  auto pjg = make_platform("kin:pjg", config());
+  auto f3 = make_platform("kin:3f", config());
   const auto a = translate(m, *pjg.factory);
   const auto b = translate(m, *f3.factory);
   // Grip force from the declared 0.5 kg: safety 2 * m g / mu = 2 * 0.5 * 9.81 / 0.8.
@@ -64,11 +64,11 @@ TEST(Translate, SameAsmBothPlatformsWithFallbacks) {
   }
   const std::vector<std::string> expected_pjg = {
       "preshape_hand: guarded movement: no wrist force sensor, guarded = reduced speed only",
-      "preshape_hand: hand_shape 'pinch_grasp_preshape' has no preshape on sim:pjg (1-DOF hand): open to 0.045000 m",
-      "grasp_object: hand_shape 'pinch_grasp' not available on sim:pjg: default grasp 'parallel_grasp'",
-      "lift_object: hand_shape 'pinch_grasp' not available on sim:pjg: default grasp 'parallel_grasp'",
+      "preshape_hand: hand_shape 'pinch_grasp_preshape' has no preshape on kin:pjg (1-DOF hand): open to 0.045000 m",
+      "grasp_object: hand_shape 'pinch_grasp' not available on kin:pjg: default grasp 'parallel_grasp'",
+      "lift_object: hand_shape 'pinch_grasp' not available on kin:pjg: default grasp 'parallel_grasp'",
       "put_object: guarded movement: no wrist force sensor, guarded = reduced speed only",
-      "put_object: hand_shape 'pinch_grasp' not available on sim:pjg: default grasp 'parallel_grasp'",
+      "put_object: hand_shape 'pinch_grasp' not available on kin:pjg: default grasp 'parallel_grasp'",
       "move_from_object: guarded movement: no wrist force sensor, guarded = reduced speed only"};
   EXPECT_EQ(a.report.fallbacks, expected_pjg);
   EXPECT_TRUE(b.report.fallbacks.empty());  // the 3f hand has pinch shapes and a wrist sensor
@@ -85,12 +85,12 @@ TEST(Translate, SameAsmBothPlatformsWithFallbacks) {
 
 TEST(Translate, CylindricalOnOneDofGripperFallsBackToDefaultGrasp) {
   const auto m = load_asm_text(cylindrical_asm(), "cyl.xml");
-  auto pjg = make_platform("sim:pjg", config());
-  auto f3 = make_platform("sim:3f", config());
+  auto pjg = make_platform("kin:pjg", config());
+  auto f3 = make_platform("kin:3f", config());
   const auto a = translate(m, *pjg.factory);
   const auto b = translate(m, *f3.factory);
   EXPECT_NE(std::find(a.report.fallbacks.begin(), a.report.fallbacks.end(),
-                      "grasp_object: hand_shape 'cylindrical_grasp' not available on sim:pjg: default grasp 'parallel_grasp'"),
+                      "grasp_object: hand_shape 'cylindrical_grasp' not available on kin:pjg: default grasp 'parallel_grasp'"),
             a.report.fallbacks.end());
   EXPECT_TRUE(b.report.fallbacks.empty());
   EXPECT_EQ(b.report.states[2]["controllers"][1]["hand_shape"], "cylindrical_grasp");
@@ -102,12 +102,12 @@ TEST(Translate, CollisionConditionAndForceCap) {
   text.replace(text.find("<grasp_lost/>"), 13, "<grasp_lost/>\n  </transition>\n  <transition origin=\"lift_object\" destination=\"fail_end\">\n    <collision/>");
   text.replace(text.find("<weight>0.5"), 11, "<weight>5.0");
   const auto m = load_asm_text(text, "c.xml");
-  auto pjg = make_platform("sim:pjg", config());
+  auto pjg = make_platform("kin:pjg", config());
   auto f3 = make_platform("kin:3f", config());
   const auto a = translate(m, *pjg.factory);
   const auto b = translate(m, *f3.factory);
   EXPECT_NE(std::find(a.report.fallbacks.begin(), a.report.fallbacks.end(),
-                      "lift_object -> fail_end: collision: no wrist force sensor on sim:pjg, the condition never holds"),
+                      "lift_object -> fail_end: collision: no wrist force sensor on kin:pjg, the condition never holds"),
             a.report.fallbacks.end());
   EXPECT_EQ(b.report.transitions[4]["conditions"][0]["rule"], "wrist force >= threshold");
   // 5 kg: 122.6 N total; the 3f thumb's half (61 N) exceeds its 30 N limit.
@@ -123,8 +123,8 @@ TEST(Platforms, BadIdsAndConfigs) {
   cfg = config();
   cfg["3f"]["finger_dof"] = nlohmann::json::array({0, 1, 7});
   EXPECT_THROW(make_platform("kin:3f", cfg), DataError);
-  EXPECT_FALSE(make_platform("sim:3f", config()).runnable);
-  EXPECT_TRUE(make_platform("kin:3f", config()).runnable);
+  EXPECT_EQ(make_platform("kin:3f", config()).backend, "kin");
+  EXPECT_EQ(make_platform("sim:3f", config()).backend, "sim");  // the MuJoCo platforms: test_sim_platform.cpp
 }
 
 class EndToEnd : public ::testing::TestWithParam<std::string> {};
