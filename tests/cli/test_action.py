@@ -116,8 +116,8 @@ class Run(CliTest):
 
     def test_refusals_leave_no_files(self):
         log = self.path("x.json")
-        self.assertFails(["action", "run", ASM, "--platform", "sim:pjg", "--log", log], 2, r"not implemented yet.*kin:pjg")
-        self.assertFails(["action", "run", ASM, "--stability", "m.gmb", "--log", log], 2, r"--stability")
+        self.assertFails(["action", "run", ASM, "--stability", "m.gmb", "--log", log], 2,
+                         r"--stability: platform 'kin:pjg' has no taxel arrays")
         self.assertFails(["action", "run", ASM, "--object-mass", "-1", "--log", log], 2, r"positive")
         self.assertFails(["action", "run", ASM, "--log", os.path.join(self.tmp, "no", "x.json")], 1, r"x\.json")
         self.assertNoLeftovers("x.json")

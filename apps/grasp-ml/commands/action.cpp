@@ -32,6 +32,15 @@ struct ActionOptions {
   bool json = false;
 };
 
+// The bundle is read only for a platform that can use it (a usage error first).
+std::shared_ptr<const learn::ModelBundle> stability_bundle(const ActionOptions& o) {
+  if (o.stability.empty()) return nullptr;
+  if (o.platform.rfind("sim:", 0) != 0)
+    throw UsageError("--stability: platform '" + o.platform +
+                     "' has no taxel arrays to feed a model bundle; use sim:pjg or sim:3f");
+  return std::make_shared<learn::ModelBundle>(learn::load_model_bundle(o.stability));
+}
+
 nlohmann::json platform_config(const ActionOptions& o) {
   auto cfg = util::load_json_file(o.config.empty() ? util::config_path("actions/platforms.json") : o.config);
   util::apply_overrides(cfg, o.sets);
@@ -58,8 +67,7 @@ void run_validate(const ActionOptions& o) {
 
 void run_translate(const ActionOptions& o) {
   const auto m = action::load_asm_file(o.file);
-  std::shared_ptr<const learn::ModelBundle> bundle;
-  if (!o.stability.empty()) bundle = std::make_shared<learn::ModelBundle>(learn::load_model_bundle(o.stability));
+  const auto bundle = stability_bundle(o);
   auto p = action::make_platform(o.platform, platform_config(o), bundle, o.stability);
   const auto csm = action::translate(m, *p.factory);
   if (o.json) {
@@ -77,8 +85,7 @@ void run_run(const ActionOptions& o) {
   if (o.dt <= 0 || o.max_time <= 0) throw UsageError("--dt and --max-time must be positive");
   const auto m = action::load_asm_file(o.file);
   const auto cfg = platform_config(o);
-  std::shared_ptr<const learn::ModelBundle> bundle;
-  if (!o.stability.empty()) bundle = std::make_shared<learn::ModelBundle>(learn::load_model_bundle(o.stability));
+  const auto bundle = stability_bundle(o);
   auto p = action::make_platform(o.platform, cfg, bundle, o.stability);
   auto csm = action::translate(m, *p.factory);
   auto world = action::make_world(p, m.object);

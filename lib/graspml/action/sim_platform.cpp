@@ -366,7 +366,10 @@ std::string BundleStability::sample_mode() const {
   return impl_->bundle->extraction.value("samples", nlohmann::json::object()).value("mode", std::string("last"));
 }
 
-bool BundleStability::per_sample() const { return sample_mode() == "all"; }
+// "last" (grasp-ml train's default): one sample per grasp, the end of
+// closing. Any other mode ("all", eval --continuous's "first_last", ...)
+// trained on several samples per grasp, including ones before contact.
+bool BundleStability::per_sample() const { return sample_mode() != "last"; }
 
 nlohmann::json BundleStability::trace_json() const {
   return {{"model", describe()}, {"sample_mode", sample_mode()}, {"time", trace_t_}, {"probability", trace_p_},
@@ -497,7 +500,7 @@ std::unique_ptr<TransitionCondition> SimFactory::condition(const ConditionReques
     }
     case ConditionKind::GraspLost: {
       if (stability_ && !stability_->per_sample())
-        rep.fallback(r.transition, "grasp_lost: the stability model was trained on one sample per grasp (" +
+        rep.fallback(r.transition, "grasp_lost: the stability model was trained on the end of closing only (samples " +
                                        stability_->sample_mode() +
                                        "), not on held objects: tactile total-force rule");
       if (stability_ && stability_->per_sample()) {

@@ -24,8 +24,9 @@
 /// together with success (the guarded close has settled) that is the end of
 /// closing, the sample a `grasp-ml train` bundle was trained on; such a
 /// one-shot verdict then stands while the object is transported. grasp_lost
-/// uses the classifier only for a bundle trained on every sample (eval
-/// --continuous), else the force rule (a listed fall-back).
+/// uses the classifier (unstable for unstable_samples samples in a row) only
+/// for a bundle trained on several samples per grasp (eval --continuous),
+/// else the force rule (a listed fall-back).
 /// Parameters: configs/actions/platforms.json sections sim_pjg, sim_3f, sim_world.
 #include <array>
 #include <memory>
@@ -93,10 +94,10 @@ class BundleStability {
   double probability() const { return probability_; }
   std::size_t samples() const { return samples_; }
   std::string describe() const;
-  /// The bundle's extraction sample mode: "all" for a model trained on every
-  /// sample of a grasp (grasp-ml eval --continuous --save-model, thesis 4.3),
-  /// which may judge a held object; else ("last": grasp-ml train, 4.2) it was
-  /// trained on the end of closing only.
+  /// The bundle's extraction sample mode: "last" (grasp-ml train, thesis
+  /// 4.2) = trained on the end of closing only; any other ("first_last" from
+  /// grasp-ml eval --continuous --save-model, 4.3; "all") = trained on several
+  /// samples per grasp, so it may judge every sample of a held object.
   std::string sample_mode() const;
   bool per_sample() const;
   /// Every classified sample: time, probability, label (for the run log).
