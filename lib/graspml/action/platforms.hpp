@@ -123,7 +123,6 @@ struct Platform {
   std::string id;       ///< e.g. "sim:3f"
   std::string backend;  ///< "kin" (kinematic world) or "sim" (MuJoCo)
   nlohmann::json config;
-  bool runnable = true;
   /// With --stability: the on-line classifier its conditions share (sim_platform.hpp).
   std::shared_ptr<BundleStability> stability;
 };

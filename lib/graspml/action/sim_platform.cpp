@@ -413,8 +413,8 @@ std::unique_ptr<PrimitiveController> SimFactory::arm_controller(const ArmRequest
                                                sim_.yaw_tolerance, guard);
   }
   if (r.approach_object) {
-    const double yaw = pose_yaw(r.object_pose);
-    (void)yaw;  // the object's frame does not prescribe the hand's yaw; the approach keeps the hand's heading
+    // The object's frame does not prescribe the hand's heading: the approach
+    // to the grasp point keeps the yaw the previous move ended with.
     return std::make_unique<SimPathController>(
         "approach_grasp_point",
         std::vector<Vec4>{{r.object_pose.x(), r.object_pose.y(), r.object_pose.z() + spec_.grasp_offset_z, kNaN}},
