@@ -112,7 +112,12 @@ class RecorderKillPoints(CliTest):
     killed at seeded points: through the JSON-Lines bridge (the path real
     hands take) and with the simulated parallel-jaw hand."""
 
-    def kill_loop(self, points, start_cmd, feed, settle):
+    def kill_loop(self, points, start_cmd, feed, settle, finish_every=0):
+        """Start, feed and SIGKILL the recorder `points` times. With
+        finish_every = k, every k-th point instead closes stdin and lets the
+        recorder end normally, so the file grows however slowly a loaded
+        machine starts processes (a kill within `settle` seconds of the start
+        may always come before the first commit)."""
         rnd = random.Random(31)
         out = self.path("rec.h5")
         committed = []
@@ -124,9 +129,14 @@ class RecorderKillPoints(CliTest):
                 feed(p, len(committed), rnd)
             except BrokenPipeError:
                 self.fail(f"kill point {point}: recorder died early: {p.communicate()[1]}")
-            time.sleep(rnd.uniform(0.0, settle))
-            p.send_signal(signal.SIGKILL)
-            p.wait()
+            delay = rnd.uniform(0.0, settle)  # drawn at every point, so the seeded kill times stay the same
+            if finish_every and point % finish_every == finish_every - 1:
+                p.stdin.close()
+                self.assertEqual(p.wait(timeout=120), 0, f"point {point}: the recorder did not end cleanly")
+            else:
+                time.sleep(delay)
+                p.send_signal(signal.SIGKILL)
+                p.wait()
             for pipe in (p.stdin, p.stderr):
                 try:
                     pipe.close()
@@ -156,7 +166,7 @@ class RecorderKillPoints(CliTest):
 
         out, committed = self.kill_loop(
             points, lambda o: [BIN, "record", "--hand", "jsonl:-", "--bridge-hand", "wrt102", "-q", "-o", o],
-            feed, 0.4)
+            feed, 0.4, finish_every=10)
         self.assertGreater(len(committed), 0)
         check_intact(self, out, {int(s["id"][1:]): s for s in seqs})
 
