@@ -6,6 +6,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <mutex>
 
 #include "commands/commands.hpp"
 #include "graspml/plan/bench.hpp"
@@ -17,6 +18,12 @@
 #include "graspml/util/error.hpp"
 #include "graspml/util/progress.hpp"
 #include "graspml/util/rng.hpp"
+#if GRASPML_HW_HAS_PLAN
+#include "graspml/hw/plan_world.hpp"
+#endif
+#if GRASPML_SIM_HAS_PLAN
+#include "graspml/sim/plan_world.hpp"
+#endif
 
 namespace graspml::app {
 namespace {
@@ -35,6 +42,7 @@ struct PlanRunOptions : PlanCommon {
   std::string object = "rect6x2";
   std::string world = "model";
   std::vector<double> true_pose;
+  std::string sim_object;
   int grasps = 0;
   double threshold = -1;
   std::string output;
@@ -45,8 +53,30 @@ struct PlanBenchOptions : PlanCommon {
   std::string objects;
   int runs = 100;
   int grasps = 4;
+  std::string world = "model";
+  std::string sim_objects;
   std::string output, csv;
 };
+
+// Worlds of the modules after plan (world.hpp): the MuJoCo hands and the
+// JSON-Lines bridge. Registered once, before any world is made.
+void register_worlds() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+#if GRASPML_SIM_HAS_PLAN
+    sim::register_plan_world();
+#endif
+#if GRASPML_HW_HAS_PLAN
+    hw::register_plan_world();
+#endif
+  });
+}
+
+nlohmann::json world_options(const nlohmann::json& config) {
+  nlohmann::json w = config.value("world", nlohmann::json::object());
+  if (!w.is_object()) throw UsageError("configuration: \"world\" must be an object");
+  return w;
+}
 
 // The effective configuration: file, then --set, then the explicit flags.
 struct Loaded {
@@ -107,6 +137,9 @@ void run_plan_run(const PlanRunOptions& o) {
     req.true_pose = plan::Pose(o.true_pose[0], o.true_pose[1], o.true_pose[2]);
   }
   req.outcome_threshold = world_threshold(l);
+  req.options = world_options(l.json);
+  if (!o.sim_object.empty()) req.options["sim"]["object"] = o.sim_object;
+  register_worlds();
   std::uint64_t world_seed = o.seed ^ 0x5EEDull;
   req.seed = util::splitmix64(world_seed);
   auto world = plan::make_world(o.world, req);
@@ -121,20 +154,23 @@ void run_plan_run(const PlanRunOptions& o) {
   }
   const plan::Planner planner(*model, l.planner, o.threads);
   const auto names = model->measurement_names();
+  // With --world jsonl:- the requests to the robot go to stdout, so
+  // everything meant for the user goes to stderr.
+  std::ostream& out = (o.world == "jsonl:-" || o.world == "jsonl:" || o.world == "jsonl") ? std::cerr : std::cout;
   if (!o.json)
-    std::cout << "plan: " << world->describe() << "; " << l.planner.particles << " particles, "
+    out << "plan: " << world->describe() << "; " << l.planner.particles << " particles, "
               << plan::to_string(l.planner.inference) << ", " << plan::to_string(l.planner.optimizer) << ", objective "
               << plan::to_string(l.planner.objective) << ", p = " << l.planner.threshold << "\n";
   const auto result = planner.run(*world, o.seed, [&](const plan::GraspRecord& r) {
-    if (!o.json) std::cout << plan::grasp_line(r, names) << std::endl;
+    if (!o.json) out << plan::grasp_line(r, names) << std::endl;
   });
   auto j = plan::episode_json(result, *model, o.world, o.seed);
   j["config"] = l.json["planner"];
   if (!o.output.empty()) plan::write_episode_files(o.output, result, j, world->true_pose(), !o.no_png);
   if (o.json) {
-    std::cout << j.dump(2) << "\n";
+    out << j.dump(2) << "\n";
   } else {
-    std::cout << (result.reached_threshold ? "stopped: P(S|G) > p" : "stopped: maximum number of grasps") << "\n";
+    out << (result.reached_threshold ? "stopped: P(S|G) > p" : "stopped: maximum number of grasps") << "\n";
   }
 }
 
@@ -176,6 +212,37 @@ void run_plan_bench(const PlanBenchOptions& o) {
   b.seed = o.seed;
   b.threads = o.threads;
   b.outcome_threshold = world_threshold(l);
+  if (o.world != "model" && !o.world.empty()) {
+    // Each object's grasps executed in a world other than its own model
+    // (Table 5.1 on the simulated hands): --sim-objects names the simulated
+    // object of each --objects entry, in order.
+    const auto sim_objects = split_list(o.sim_objects);
+    if (!sim_objects.empty() && sim_objects.size() != b.objects.size())
+      throw UsageError("--sim-objects has " + std::to_string(sim_objects.size()) + " names for " +
+                       std::to_string(b.objects.size()) + " objects");
+    register_worlds();
+    auto options = std::make_shared<nlohmann::json>(world_options(l.json));
+    auto mu = std::make_shared<std::mutex>();
+    const double threshold = b.outcome_threshold;
+    const std::string world = o.world;
+    std::map<std::string, std::string> sim_of;
+    for (std::size_t i = 0; i < sim_objects.size(); ++i) sim_of[b.objects[i]] = sim_objects[i];
+    b.world = [=](const std::string& object, const plan::Pose& truth, std::uint64_t seed) {
+      plan::WorldRequest req;
+      req.model = models.at(object);
+      req.true_pose = truth;
+      req.outcome_threshold = threshold;
+      req.seed = seed;
+      req.options = *options;
+      if (auto it = sim_of.find(object); it != sim_of.end()) req.options["sim"]["object"] = it->second;
+      // Building a MuJoCo model is not known to be thread-safe; the runs
+      // themselves are (one mjModel copy and mjData per world).
+      std::lock_guard<std::mutex> lock(*mu);
+      return plan::make_world(world, req);
+    };
+    // Fail now, not after the first run, when the world cannot be made.
+    b.world(b.objects.front(), b.true_low, 0);
+  }
   if (!o.output.empty()) util::AtomicOutput probe(o.output);
   if (!o.csv.empty()) util::AtomicOutput probe(o.csv);
   util::Progress progress("plan bench", b.objects.size() * b.objectives.size() * static_cast<std::size_t>(b.runs));
@@ -211,7 +278,8 @@ void register_plan(CLI::App& parent) {
   run->add_option("--object", ro->object, "object model: a name from configs/plan.json \"objects\" or a .gpm file");
   run->add_option("--world", ro->world, "where grasps are executed: model (simulate from the object model), "
                                         "sim:<hand>, jsonl:<address>");
-  run->add_option("--true-pose", ro->true_pose, "true object pose x,y,theta (world model)")->delimiter(',');
+  run->add_option("--true-pose", ro->true_pose, "true object pose x,y,theta (worlds model and sim)")->delimiter(',');
+  run->add_option("--sim-object", ro->sim_object, "object the simulated hand grasps (default: config world.sim.object)");
   run->add_option("--grasps", ro->grasps, "maximum number of grasps (default from config)")->check(CLI::Range(1, 1000));
   run->add_option("--threshold", ro->threshold, "stop when P(S|G) > p (default from config)")->check(CLI::Range(0.0, 1e9));
   run->add_option("--objective", ro->objective, "stability (eq. 5.3) or information (expected posterior entropy)");
@@ -227,6 +295,8 @@ void register_plan(CLI::App& parent) {
   bench->add_option("--objects", bo->objects, "comma-separated objects (default: config bench.objects)");
   bench->add_option("--runs", bo->runs, "runs (random true poses) per object")->check(CLI::Range(1, 1'000'000));
   bench->add_option("--grasps", bo->grasps, "grasps per run")->check(CLI::Range(1, 1000));
+  bench->add_option("--world", bo->world, "where grasps are executed: model (default) or sim:<hand>");
+  bench->add_option("--sim-objects", bo->sim_objects, "simulated object per --objects entry (with --world sim:...)");
   bench->add_option("--objective", bo->objective, "stability, information, or both (comparison)");
   bench->add_option("-o,--output", bo->output, "write the Markdown tables here too");
   bench->add_option("--csv", bo->csv, "write the per-grasp numbers as CSV");

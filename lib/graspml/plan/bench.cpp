@@ -59,8 +59,10 @@ BenchResult run_bench(const ModelLookup& models, const PlannerConfig& base, cons
           [&](std::size_t r) {
             std::uint64_t x = opt.seed * 0x9E3779B97F4A7C15ull + r;
             const std::uint64_t run_seed = util::splitmix64(x);
-            ModelWorld world(model, truth[r], opt.outcome_threshold, run_seed ^ 0xA5A5A5A5ull);
-            const EpisodeResult e = planner.run(world, run_seed);
+            std::unique_ptr<World> world =
+                opt.world ? opt.world(name, truth[r], run_seed ^ 0xA5A5A5A5ull)
+                          : std::make_unique<ModelWorld>(model, truth[r], opt.outcome_threshold, run_seed ^ 0xA5A5A5A5ull);
+            const EpisodeResult e = planner.run(*world, run_seed);
             std::lock_guard<std::mutex> lock(mu);
             for (std::size_t k = 0; k < e.grasps.size() && k < K; ++k) {
               const auto& g = e.grasps[k];

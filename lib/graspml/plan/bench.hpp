@@ -39,6 +39,10 @@ struct BenchOptions {
   int threads = 0;  ///< runs are spread over threads; each run is single-threaded
   Pose true_low{-0.6, -0.6, -12.0}, true_high{0.6, 0.6, 12.0};  ///< uniform true poses
   double outcome_threshold = 0.5;
+  /// Where run r's grasps are executed: (object, true pose, seed) → world.
+  /// Empty: the object model itself (ModelWorld). A simulated hand makes the
+  /// bench the Table 5.1 experiment with the grasps executed in MuJoCo.
+  std::function<std::unique_ptr<World>(const std::string&, const Pose&, std::uint64_t)> world;
 };
 
 struct BenchSeries {

@@ -11,6 +11,7 @@
 /// be dropped by the linker).
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
@@ -70,6 +71,9 @@ struct WorldRequest {
   std::optional<Pose> true_pose;
   double outcome_threshold = 0.5;
   std::uint64_t seed = 0;
+  /// The "world" section of the planner configuration (configs/plan.json),
+  /// after --set: each world kind reads its own key ("sim", "jsonl").
+  nlohmann::json options = nlohmann::json::object();
 };
 using WorldFactory = std::function<std::unique_ptr<World>(const WorldRequest&)>;
 

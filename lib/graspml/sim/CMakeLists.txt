@@ -15,3 +15,9 @@ endif()
 set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_mj_inc_ok}")
 graspml_module(sim DEPS graspml::hw)
 target_link_libraries(graspml_sim PRIVATE mujoco::mujoco)
+# plan's world on the simulated hands (plan_world.cpp): sim comes after plan in
+# the module order, so it implements plan::World when plan is in the build.
+if(TARGET graspml_plan)
+  target_link_libraries(graspml_sim PUBLIC graspml::plan)
+  target_compile_definitions(graspml_sim PUBLIC GRASPML_SIM_HAS_PLAN=1)
+endif()

@@ -426,6 +426,31 @@ TrialParams SimDriver::sample(std::size_t index) const {
   return p;
 }
 
+TrialParams SimDriver::grid_params(double x, double z, double theta_deg) const {
+  if (opt_.strategy != "grid")
+    throw UsageError("grasps at a given relative pose need the grid strategy (driver uses '" + opt_.strategy + "')");
+  const Impl& I = *impl_;
+  const json& st = I.cfg.at("strategies").at("grid");
+  // The same nominal values as sample() gives a grid (fixed value, else the
+  // object's default, else the middle of the randomisation range).
+  auto nominal = [&](const char* key, const std::optional<double>& fixed, double object_value) {
+    if (fixed) return *fixed;
+    if (object_value > 0) return object_value;
+    auto r = get_range(I.cfg.at("randomize"), key, I.where);
+    return 0.5 * (r[0] + r[1]);
+  };
+  TrialParams p;
+  p.force = nominal("force", opt_.force, -1);
+  p.mass = nominal("mass", opt_.mass, I.obj.mass);
+  p.friction = nominal("friction", opt_.friction, I.obj.friction);
+  const double psi = theta_deg * kDeg;
+  const Vec3 zg{0, 0, -1}, xg{std::cos(psi), std::sin(psi), 0};
+  p.grasp_rot = from_columns(xg, cross(zg, xg), zg);
+  p.grasp_pos = {x, z, I.obj.height - st.value("depth", 0.03)};
+  p.info = {{"grid", {{"x", x}, {"z", z}, {"theta_deg", theta_deg}}}, {"offset", {0.0, 0.0, 0.0}}};
+  return p;
+}
+
 hw::GraspResult SimDriver::record_grasp(std::size_t index) { return run(index, sample(index)).result; }
 
 TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {

@@ -74,6 +74,12 @@ class SimDriver : public hw::HandDriver {
   TrialParams sample(std::size_t index) const;
   /// Run one grasp with explicit parameters (tests, grids).
   TrialOutcome run(std::size_t index, const TrialParams& p);
+  /// The grid strategy's grasp at any relative pose: the hand at (x, z) on the
+  /// table plane (m, object frame) turned θ about the vertical, with the
+  /// grid's nominal force, mass and friction. Equal to sample(i) at a grid
+  /// point; between grid points it is what plan's sim world executes
+  /// (thesis 5.3.2). UsageError unless the driver's strategy is "grid".
+  TrialParams grid_params(double x, double z, double theta_deg) const;
 
   const nlohmann::json& config() const;
   const ObjectSpec& object() const;
