@@ -56,9 +56,12 @@ class PlanRun(CliTest):
                          r"unknown object 'rect6x3' \(did you mean 'rect6x2'\?\)")
         self.assertFails(["plan", "run"], 2, r"needs the true pose")
         self.assertFails(["plan", "run", "--true-pose", "0,0"], 2, r"three values")
+        # The analytic model's d1, d2 are no joints of the simulated hand.
         self.assertFails(["plan", "run", "--true-pose", "0,0,0", "--world", "sim:3f"], 2,
-                         r"lib/graspml/sim.*not wired")
-        self.assertFails(["plan", "run", "--true-pose", "0,0,0", "--world", "jsonl:-"], 2, r"JSON-Lines")
+                         r"measurement 'd1' is not a joint of the simulated hand")
+        self.assertFails(["plan", "run", "--world", "sim:3f"], 2, r"sim:3f places the object.*--true-pose")
+        self.assertFails(["plan", "run", "--true-pose", "0,0,0", "--world", "jsonl:udp://1.2.3.4:5"], 2,
+                         r"expected jsonl:- or jsonl:tcp://HOST:PORT")
         self.assertFails(["plan", "run", "--true-pose", "0,0,0", "--inference", "gibbs"], 2,
                          r"unknown inference method 'gibbs'")
         self.assertFails(["plan", "run", "--true-pose", "0,0,0", "--set", "planner.pso.particles=0"], 2,

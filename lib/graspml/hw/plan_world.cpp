@@ -137,9 +137,21 @@ JsonlWorld::JsonlWorld(JsonlWorldOptions opt) : opt_(std::move(opt)) {
   }
   if (opt_.endpoint.rfind("tcp://", 0) != 0)
     throw UsageError("world 'jsonl:" + opt_.endpoint + "': expected jsonl:- or jsonl:tcp://HOST:PORT");
-  std::string host;
-  int port = 0;
-  parse_host_port(opt_.endpoint.substr(6), host, port, "world jsonl");
+  // As record's bridge: port 0 picks a free port (announced on stderr).
+  const std::string hp = opt_.endpoint.substr(6);
+  const auto colon = hp.rfind(':');
+  if (colon == std::string::npos || colon == 0)
+    throw UsageError("world 'jsonl:" + opt_.endpoint + "': expected tcp://HOST:PORT");
+  std::string host = hp.substr(0, colon);
+  int port = -1;
+  try {
+    std::size_t pos = 0;
+    port = std::stoi(hp.substr(colon + 1), &pos);
+    if (pos != hp.size() - colon - 1) port = -1;
+  } catch (const std::exception&) {
+    port = -1;
+  }
+  if (port < 0 || port > 65535) throw UsageError("world 'jsonl:" + opt_.endpoint + "': port must be 0..65535");
   if (host == "localhost") host = "127.0.0.1";
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
