@@ -52,9 +52,15 @@ start_all=$(date +%s)
 # the pose grid of chapter 5; planning runs.
 if [ "$mode" = quick ]; then
   n_d=24; n_k=5; n_s=30; grid=4x4x6; plan_runs=6; curve_sizes=12,24,48; folds=3
+  # Table 5.1 in MuJoCo: pose grid per object, runs, pose particles.
+  sim_grid=3x3x3; sim_runs=2; sim_particles=300
 else
   n_d=300; n_k=60; n_s=300; grid=11x11x25; plan_runs=100; curve_sizes=50,100,150,200; folds=10
+  sim_grid=7x7x7; sim_runs=100; sim_particles=1000
 fi
+# Objects of the MuJoCo Table 5.1: those whose sim:3f top grasps can hold in
+# the lift test (box and sphere never do, docs/plan.md).
+sim_objects="cylinder sauce_bottle bottle"
 
 # The data sets belong to their sizes and seed: a run with other ones starts
 # from fresh data instead of mixing.
@@ -158,6 +164,20 @@ step record.knowledge record_knowledge
 step record.sessions record_sessions
 step record.grid record_grid
 
+# Chapter 5 in MuJoCo: a pose grid per object around its centre (x, z within
+# +-30 mm, theta within +-60 deg: where the planner searches), each grid
+# point one top grasp with the lift test of configs/plan_sim.json's world
+# (no +-90 deg rotations). The file name carries the grid size, so quick and
+# full never mix.
+sim_grid_set=(--set 'strategies.grid.x=[-0.03,0.03]' --set 'strategies.grid.z=[-0.03,0.03]'
+  --set 'strategies.grid.theta_deg=[-60,60]' --set 'protocol.rotate_axes=[]')
+record_sim_grids() {
+  for o in $sim_objects; do
+    record "P_${o}_$sim_grid" sim:3f "$o" grid 1 $((seed + 311)) --grid "$sim_grid" "${sim_grid_set[@]}"
+  done
+}
+step record.sim_grids record_sim_grids
+
 D=()
 for i in $(seq 1 11); do D+=("$out/data/D$i.h5"); done
 ev=("$gm" eval --seed "$seed" --threads "$threads" -k "$folds" -q)
@@ -206,6 +226,23 @@ step fig_5_5 "$gm" plan run --object rect6x2 --true-pose 0,-0.3,-15 --grasps 4 -
   > "$out/fig_5_5.json"
 step table_5_1 "$gm" plan bench --runs "$plan_runs" --grasps 4 --objective both --seed "$seed" --threads "$threads" \
   -o "$out/table_5_1.md" --csv "$out/table_5_1.csv" --json > "$out/table_5_1.json"
+# Table 5.1 with every grasp executed by the MuJoCo hand (issue 9 point 3): GP
+# models of the simulated objects (stability threshold 0.5 = the simulator's
+# label), plan bench --world sim:3f in the simulator's units (configs/plan_sim.json).
+table_5_1_sim() {
+  local d="$out/table_5_1_sim" models=() names=()
+  mkdir -p "$d"
+  for o in $sim_objects; do
+    "$gm" gp fit --data "$out/data/P_${o}_$sim_grid.h5" --inputs x,z,theta --outputs joints,stability \
+      --set stability_threshold=0.5 --seed "$seed" -o "$d/$o.gpm" > /dev/null
+    models+=("$d/$o.gpm"); names+=("$o")
+  done
+  "$gm" plan bench --config "$root/configs/plan_sim.json" --world sim:3f \
+    --objects "$(IFS=,; echo "${models[*]}")" --sim-objects "$(IFS=,; echo "${names[*]}")" \
+    --runs "$sim_runs" --grasps 4 --particles "$sim_particles" --seed "$seed" --threads "$threads" \
+    -o "$out/table_5_1_sim.md" --csv "$out/table_5_1_sim.csv" --json > "$out/table_5_1_sim.json"
+}
+step table_5_1_sim table_5_1_sim
 # Chapter 3: one abstract action on two embodiments, and failure detection (Fig. 3.14).
 mkdir -p "$out/ch3"
 A="$root/configs/actions/pick_and_place.xml"

@@ -364,6 +364,23 @@ def plan_section(out, ref, md):
                   f"{' (agrees)' if all(rising) else ' (partly **disagrees**)'}. The objects differ: grasp-ml plans on "
                   "its analytic objects (configs/plan.json), the thesis on GP models of a cube, cylinder, two mugs and "
                   "a pitcher.\n")
+    md.append("\n### Table 5.1 with the grasps executed in MuJoCo\n\n")
+    md.append("GP object models fitted on a pose grid of each simulated object (sim:3f top grasps, "
+              "`gp fit --outputs joints,stability`), planned on with configs/plan_sim.json and executed by the "
+              "simulated hand (`plan bench --world sim:3f`): T* are the hand's joints at the end of closing, the "
+              "outcome is the lift-and-rotate test of `record`.\n\n")
+    md.append(read(os.path.join(out, "table_5_1_sim.md")))
+    b = load(os.path.join(out, "table_5_1_sim.json"))
+    if b:
+        rising = []
+        for s in b["series"]:
+            fr = [g["fraction"] for g in s["grasps"]]
+            rising.append(fr[-1] >= fr[0])
+            md.append(f"- grasp-ml in MuJoCo, {s['object']}: " + " → ".join(f"{x:.2f}" for x in fr) +
+                      f" ({b['runs']} runs)\n")
+        md.append(f"\nThe fraction grows (last ≥ first) in {sum(rising)} of {len(rising)} objects"
+                  f"{' (agrees with the thesis)' if all(rising) else ' (partly **disagrees** with the thesis)'}"
+                  f"{'; with this few runs the intervals overlap and the comparison is only a smoke test' if b['runs'] < 20 else ''}.\n")
     md.append(thesis_findings(ref, "5.1"))
 
 

@@ -42,7 +42,7 @@ BenchResult run_bench(const ModelLookup& models, const PlannerConfig& base, cons
     const auto model = models(name);
     for (Objective objective : opt.objectives) {
       BenchSeries s;
-      s.object = name;
+      s.object = model->name();  // a .gpm path shows as its stem
       s.objective = objective;
       const auto K = static_cast<std::size_t>(opt.grasps);
       s.executed.resize(K);
