@@ -368,7 +368,7 @@ def plan_section(out, ref, md):
     md.append("GP object models fitted on a pose grid of each simulated object (sim:3f top grasps, "
               "`gp fit --outputs joints,stability`), planned on with configs/plan_sim.json and executed by the "
               "simulated hand (`plan bench --world sim:3f`): T* are the hand's joints at the end of closing, the "
-              "outcome is the lift-and-rotate test of `record`.\n\n")
+              "outcome is the lift test of `record` without its ±90° rotations (configs/plan_sim.json, docs/plan.md).\n\n")
     md.append(read(os.path.join(out, "table_5_1_sim.md")))
     b = load(os.path.join(out, "table_5_1_sim.json"))
     if b:
