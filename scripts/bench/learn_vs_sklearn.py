@@ -5,6 +5,12 @@ scikit-learn with the same data, the same ten folds and the same parameters
 
     /usr/bin/python3 scripts/bench/learn_vs_sklearn.py --bench build/bench/bench_learn [--threads 1]
 
+Both sides run single-threaded by default (OMP/OpenBLAS pinned to one thread,
+grasp-ml --threads 1). The scikit-learn side of a long run (6400 x 223 takes
+tens of minutes) can be saved with --save-sklearn and reused with
+--sklearn-results; every result records the load average (os.getloadavg) at
+its start and end, so tables measured at different times say so.
+
 Data: 6400 seeded synthetic samples of 25 dimensions (the size of moments +
 joints) and 223 dimensions (raw taxels + joints), labels from a non-linear
 function of a few latent factors with 8 % label noise. Prints a Markdown table
@@ -110,6 +116,7 @@ def run_sklearn(X, y, folds, types):
     out = []
     for name in types:
         make = sklearn_models()[name]
+        load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         correct = 0
         for k in range(10):
@@ -123,7 +130,8 @@ def run_sklearn(X, y, folds, types):
         for r in range(reps):
             m.predict_proba(X[r:r + 1])
         lat = (time.perf_counter() - t1) / reps * 1e6
-        out.append({"classifier": name, "cv_seconds": cv, "accuracy": 100.0 * correct / len(y), "latency_us": lat})
+        out.append({"classifier": name, "cv_seconds": cv, "accuracy": 100.0 * correct / len(y), "latency_us": lat,
+                    "load": [load0, os.getloadavg()[0]], "when": time.strftime("%Y-%m-%d %H:%M", time.gmtime())})
         print(f"sklearn {name}: cv {cv:.2f} s, accuracy {out[-1]['accuracy']:.2f} %, latency {lat:.1f} us",
               file=sys.stderr)
     return out
@@ -137,9 +145,18 @@ def main():
     ap.add_argument("--samples", type=int, default=6400)
     ap.add_argument("--dims", default="25,223", help="which data sets: 25 (moments+joints), 223 (raw+joints)")
     ap.add_argument("--json", help="write all numbers here")
+    ap.add_argument("--only-sklearn", action="store_true", help="run the scikit-learn side only (with --save-sklearn)")
+    ap.add_argument("--save-sklearn", help="write the scikit-learn results here")
+    ap.add_argument("--sklearn-results", help="reuse scikit-learn results saved by --save-sklearn")
     a = ap.parse_args()
     types = a.classifiers.split(",")
     results = []
+    saved = {}
+    if a.sklearn_results:
+        with open(a.sklearn_results) as f:
+            for r in json.load(f):
+                saved[(r["samples"], r["dims"], r["classifier"])] = r
+    sk_out = []
     with tempfile.TemporaryDirectory() as tmp:
         for d, latent in ((25, 6), (223, 10)):
             if str(d) not in a.dims.split(","):
@@ -147,19 +164,39 @@ def main():
             X, y, folds = make_data(a.samples, d, latent, seed=d)
             path = os.path.join(tmp, f"data{d}.bin")
             write_bin(path, X, y, folds)
-            ours = json.loads(subprocess.run([a.bench, path, "--threads", str(a.threads), "--classifiers", a.classifiers],
-                                             check=True, capture_output=True, text=True).stdout)["results"]
-            theirs = run_sklearn(X, y, folds, types)
+            if a.sklearn_results:
+                theirs = [saved[(a.samples, d, t)] for t in types]
+            else:
+                theirs = run_sklearn(X, y, folds, types)
+                sk_out += [dict(t, samples=a.samples, dims=d) for t in theirs]
+                if a.save_sklearn:
+                    with open(a.save_sklearn, "w") as f:
+                        json.dump(sk_out, f, indent=2)
+            if a.only_sklearn:
+                continue
+            ours = []
+            for t in types:
+                load0 = os.getloadavg()[0]
+                o = json.loads(subprocess.run([a.bench, path, "--threads", str(a.threads), "--classifiers", t],
+                                              check=True, capture_output=True, text=True).stdout)["results"][0]
+                o["load"] = [load0, os.getloadavg()[0]]
+                o["when"] = time.strftime("%Y-%m-%d %H:%M", time.gmtime())
+                print(f"grasp-ml {t}: cv {o['cv_seconds']:.2f} s, accuracy {o['accuracy']:.2f} %, "
+                      f"latency {o['latency_us']:.1f} us", file=sys.stderr)
+                ours.append(o)
             for o, t in zip(ours, theirs):
                 results.append({"dims": d, "classifier": o["classifier"], "graspml": o, "sklearn": t})
+    if a.only_sklearn:
+        return
     print(f"| data | classifier | grasp-ml 10-fold CV | scikit-learn 10-fold CV | time ratio | grasp-ml acc. | "
-          f"sklearn acc. | grasp-ml latency | sklearn latency |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          f"sklearn acc. | grasp-ml latency | sklearn latency | load (grasp-ml / sklearn) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
         g, s = r["graspml"], r["sklearn"]
         print(f"| {a.samples}x{r['dims']} | {r['classifier']} | {g['cv_seconds']:.2f} s | {s['cv_seconds']:.2f} s | "
               f"{g['cv_seconds'] / s['cv_seconds']:.2f} | {g['accuracy']:.2f} % | {s['accuracy']:.2f} % | "
-              f"{g['latency_us']:.1f} µs | {s['latency_us']:.0f} µs |")
+              f"{g['latency_us']:.1f} µs | {s['latency_us']:.0f} µs | "
+              f"{g['load'][0]:.1f}–{g['load'][1]:.1f} / {s['load'][0]:.1f}–{s['load'][1]:.1f} |")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(results, f, indent=2)

@@ -1,6 +1,9 @@
 #include "graspml/learn/adaboost.hpp"
 
+#include <algorithm>
+#include <cfloat>
 #include <cmath>
+#include <numeric>
 #include <opencv2/core.hpp>
 #include <opencv2/ml.hpp>
 
@@ -17,9 +20,136 @@ AdaBoostClassifier::AdaBoostClassifier(const nlohmann::json& p) : params_(p) {
   max_depth_ = param_int(p, "adaboost", "max_depth", 1, 64);
   trim_ = param_number(p, "adaboost", "weight_trim_rate", 0, 1);
   if (trim_ >= 1) throw UsageError("adaboost.weight_trim_rate must be < 1");
+  // Optional (bundles written before it existed lack it).
+  implementation_ = p.contains("implementation") ? param_choice(p, "adaboost", "implementation", {"auto", "opencv"})
+                                                 : std::string("auto");
+}
+
+bool AdaBoostClassifier::uses_own_stumps(const FitOptions& opt) const {
+  return implementation_ == "auto" && variant_ == "real" && max_depth_ == 1 && trim_ == 0 &&
+         opt.class_weight[0] == 1.0 && opt.class_weight[1] == 1.0;
+}
+
+namespace {
+// OpenCV's log_ratio (ml/src/boost.cpp): log(p / (1 - p)) with p clamped to
+// [1e-5, 1 - 1e-5].
+double log_ratio(double p) {
+  const double eps = 1e-5;
+  p = std::min(std::max(p, eps), 1. - eps);
+  return std::log(p / (1. - p));
+}
+}  // namespace
+
+// Real AdaBoost with stumps, step for step as cv::ml::Boost (OpenCV 4.6,
+// ml/src/boost.cpp + tree.cpp) trains it: responses ±1, every round a
+// regression stump fitted to the weighted responses (split maximising
+// (Σ_L wr)²/W_L + (Σ_R wr)²/W_R, threshold halfway between neighbouring
+// values in float, split qualities compared as float, the first feature wins a
+// tie), leaf value ½ log(p / (1 - p)) with p = (mean response + 1) / 2, then
+// w_i *= exp(-y_i f(x_i)) and renormalise. OpenCV re-sorts every feature at
+// every node of every round; here each feature is sorted once, so a round is
+// one O(n d) scan. Same sums in the same order: equal to OpenCV's trees unless
+// a feature has tied values (then OpenCV's unstable sort may add the tied
+// weights in another order). Unit test AdaBoost.OwnStumpsEqualOpenCv;
+// benchmark in docs/classifiers.md.
+void AdaBoostClassifier::fit_stumps(const Matrix& X, const std::vector<int>& y) {
+  const int n = static_cast<int>(X.rows()), d = static_cast<int>(X.cols());
+  std::vector<std::vector<std::int32_t>> order(d, std::vector<std::int32_t>(n));
+  std::vector<float> col(static_cast<std::size_t>(n) * d);  // dimension-major copy of X
+  for (int j = 0; j < d; ++j) {
+    float* c = col.data() + static_cast<std::size_t>(j) * n;
+    for (int i = 0; i < n; ++i) c[i] = X(i, j);
+    auto& o = order[j];
+    std::iota(o.begin(), o.end(), 0);
+    std::stable_sort(o.begin(), o.end(), [c](std::int32_t a, std::int32_t b) { return c[a] < c[b]; });
+  }
+  std::vector<double> r(n), w(n, 1.0), f(n);
+  for (int i = 0; i < n; ++i) r[i] = y[i] > 0 ? 1.0 : -1.0;
+  auto normalise = [&] {
+    double sumw = 0;
+    for (int i = 0; i < n; ++i) sumw += w[i];
+    const double a = sumw > DBL_EPSILON ? 1. / sumw : 0, b = sumw > DBL_EPSILON ? 0 : 1;
+    for (int i = 0; i < n; ++i) w[i] = w[i] * a + b;
+  };
+  normalise();
+  roots_.clear(); var_.clear(); left_.clear(); right_.clear(); inv_.clear(); thr_.clear(); value_.clear();
+  auto node_value = [&](double sum, double sumw) { return 0.5 * log_ratio((sum / sumw + 1) * 0.5); };
+  for (int t = 0; t < rounds_; ++t) {
+    double W = 0, S = 0;
+    for (int i = 0; i < n; ++i) {
+      W += w[i];
+      S += w[i] * r[i];
+    }
+    float best_q = 0;
+    int best_var = -1;
+    float best_thr = 0;
+    for (int j = 0; j < d; ++j) {
+      const float* c = col.data() + static_cast<std::size_t>(j) * n;
+      const std::int32_t* o = order[j].data();
+      double L = 0, R = W, lsum = 0, rsum = S, best_val = 0;
+      int best_i = -1;
+      for (int k = 0; k < n - 1; ++k) {
+        const int cur = o[k], next = o[k + 1];
+        const double wv = w[cur], tv = r[cur] * wv;
+        L += wv;
+        R -= wv;
+        lsum += tv;
+        rsum -= tv;
+        const float between = (c[next] + c[cur]) * 0.5f;
+        if (between > c[cur] && between < c[next]) {
+          const double val = (lsum * lsum * R + rsum * rsum * L) / (L * R);
+          if (best_val < val) {
+            best_val = val;
+            best_i = k;
+          }
+        }
+      }
+      if (best_i >= 0 && best_q < static_cast<float>(best_val)) {
+        best_q = static_cast<float>(best_val);
+        best_var = j;
+        best_thr = (c[o[best_i]] + c[o[best_i + 1]]) * 0.5f;
+      }
+    }
+    const auto root = static_cast<std::int32_t>(var_.size());
+    roots_.push_back(root);
+    if (best_var < 0) {  // nothing to split (all values equal): a single leaf
+      var_.push_back(-1); left_.push_back(-1); right_.push_back(-1); inv_.push_back(0); thr_.push_back(0.f);
+      value_.push_back(node_value(S, W));
+      std::fill(f.begin(), f.end(), static_cast<float>(value_.back()));
+    } else {
+      const float* c = col.data() + static_cast<std::size_t>(best_var) * n;
+      double sl = 0, wl = 0, sr = 0, wr = 0;
+      for (int i = 0; i < n; ++i) {
+        if (c[i] <= best_thr) {
+          sl += r[i] * w[i];
+          wl += w[i];
+        } else {
+          sr += r[i] * w[i];
+          wr += w[i];
+        }
+      }
+      const double vl = node_value(sl, wl), vr = node_value(sr, wr);
+      var_.insert(var_.end(), {best_var, -1, -1});
+      left_.insert(left_.end(), {root + 1, -1, -1});
+      right_.insert(right_.end(), {root + 2, -1, -1});
+      inv_.insert(inv_.end(), {0, 0, 0});
+      thr_.insert(thr_.end(), {best_thr, 0.f, 0.f});
+      value_.insert(value_.end(), {node_value(S, W), vl, vr});
+      // OpenCV updates the weights with the tree's prediction, which
+      // predictTrees returns as float.
+      const float fl = static_cast<float>(vl), fr = static_cast<float>(vr);
+      for (int i = 0; i < n; ++i) f[i] = c[i] <= best_thr ? fl : fr;
+    }
+    for (int i = 0; i < n; ++i) w[i] = w[i] * std::exp(-f[i] * r[i]);
+    normalise();
+  }
 }
 
 void AdaBoostClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const FitOptions& opt) {
+  if (uses_own_stumps(opt)) {
+    fit_stumps(X, y);
+    return;
+  }
   const int n = static_cast<int>(X.rows()), d = static_cast<int>(X.cols());
   cv::Mat samples(n, d, CV_32F);
   cv::Mat responses(n, 1, CV_32S);

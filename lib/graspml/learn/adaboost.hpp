@@ -13,7 +13,8 @@ namespace graspml::learn {
 class AdaBoostClassifier : public Classifier {
  public:
   /// params: variant, rounds >= 1, max_depth >= 1 (1 = stumps),
-  /// weight_trim_rate in [0, 1) (0 = off; OpenCV's trimming speeds training).
+  /// weight_trim_rate in [0, 1) (0 = off; OpenCV's trimming speeds training),
+  /// implementation auto|opencv (optional; auto = own stumps where they apply).
   explicit AdaBoostClassifier(const nlohmann::json& params);
 
   std::string type() const override { return "adaboost"; }
@@ -25,6 +26,14 @@ class AdaBoostClassifier : public Classifier {
   /// F(x) = Σ over trees of the leaf value reached by x.
   double margin(const float* x) const;
   int tree_count() const { return static_cast<int>(roots_.size()); }
+  /// Whether fit trains the stumps itself (Real AdaBoost, depth 1, no weight
+  /// trimming or class weights, implementation "auto") instead of through
+  /// cv::ml::Boost; both give the same trees (adaboost.cpp).
+  bool uses_own_stumps(const FitOptions& opt) const;
+  /// Flattened trees (for tests comparing implementations).
+  const std::vector<std::int32_t>& tree_vars() const { return var_; }
+  const std::vector<float>& tree_thresholds() const { return thr_; }
+  const std::vector<double>& tree_values() const { return value_; }
 
   nlohmann::json save_state() const override;
   void load_state(const nlohmann::json& state) override;
@@ -33,8 +42,9 @@ class AdaBoostClassifier : public Classifier {
   void fit_impl(const Matrix& X, const std::vector<int>& y, const FitOptions& opt) override;
 
  private:
+  void fit_stumps(const Matrix& X, const std::vector<int>& y);
   nlohmann::json params_;
-  std::string variant_;
+  std::string variant_, implementation_;
   int rounds_ = 200, max_depth_ = 1;
   double trim_ = 0;
   // Flattened trees: node i splits on var_[i] at thr_[i] (x <= thr goes left

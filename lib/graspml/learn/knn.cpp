@@ -18,6 +18,27 @@ struct RowsAdaptor {
   bool kdtree_get_bbox(Box&) const { return false; }
 };
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, RowsAdaptor>, RowsAdaptor, -1, std::uint32_t>;
+
+// Squared distances from q to every training sample, d2[i] = Σ_j (q_j - x_ij)²
+// with j in order. xt is dimension-major (xt[j * n + i]), so the inner loop
+// runs over samples in contiguous memory and vectorises without reordering any
+// sum: every build computes the same d2 (the file is compiled with
+// -ffp-contract=off, so no clone uses FMA). GCC picks an AVX-512 / AVX2 clone at
+// load time.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void squared_distances(const float* xt, std::size_t n, int d, const float* q, float* d2) {
+  for (std::size_t i = 0; i < n; ++i) d2[i] = 0.0f;
+  for (int j = 0; j < d; ++j) {
+    const float* c = xt + static_cast<std::size_t>(j) * n;
+    const float qj = q[j];
+    for (std::size_t i = 0; i < n; ++i) {
+      const float t = qj - c[i];
+      d2[i] += t * t;
+    }
+  }
+}
 }  // namespace
 
 struct KnnClassifier::Index {
@@ -52,11 +73,19 @@ void KnnClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const F
 
 void KnnClassifier::build() {
   index_.reset();
-  if (!uses_kdtree()) return;
-  index_ = std::make_unique<Index>();
-  index_->adaptor.X = &X_;
-  index_->tree = std::make_unique<Tree>(static_cast<int>(X_.cols()), index_->adaptor,
-                                        nanoflann::KDTreeSingleIndexAdaptorParams(leaf_size_));
+  xt_.clear();
+  if (uses_kdtree()) {
+    index_ = std::make_unique<Index>();
+    index_->adaptor.X = &X_;
+    index_->tree = std::make_unique<Tree>(static_cast<int>(X_.cols()), index_->adaptor,
+                                          nanoflann::KDTreeSingleIndexAdaptorParams(leaf_size_));
+    return;
+  }
+  const std::size_t n = static_cast<std::size_t>(X_.rows());
+  const Eigen::Index d = X_.cols();
+  xt_.resize(n * static_cast<std::size_t>(d));
+  for (std::size_t i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < d; ++j) xt_[static_cast<std::size_t>(j) * n + i] = X_(static_cast<Eigen::Index>(i), j);
 }
 
 double KnnClassifier::probability(const float* x) const {
@@ -80,12 +109,15 @@ double KnnClassifier::probability(const float* x) const {
     index_->tree->findNeighbors(rs, x, nanoflann::SearchParams());
     found = rs.size();
   } else {
-    // Exact linear scan; keeps the k smallest (distance, index) pairs, so ties
-    // go to the earlier training sample.
-    const Eigen::Map<const Eigen::RowVectorXf> q(x, X_.cols());
-    const Eigen::VectorXf d2 = (X_.rowwise() - q).rowwise().squaredNorm();
+    // Exact linear scan (brute force beats the KD-tree above ~16 dimensions:
+    // docs/classifiers.md); keeps the k smallest (distance, index) pairs, so
+    // ties go to the earlier training sample.
+    const std::size_t n = static_cast<std::size_t>(X_.rows());
+    thread_local std::vector<float> d2;
+    d2.resize(n);
+    squared_distances(xt_.data(), n, static_cast<int>(X_.cols()), x, d2.data());
     found = 0;
-    for (Eigen::Index i = 0; i < d2.size(); ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
       const float di = d2[i];
       if (found == static_cast<std::size_t>(k) && !(di < dist[found - 1])) continue;
       std::size_t pos = found < static_cast<std::size_t>(k) ? found++ : found - 1;

@@ -39,6 +39,7 @@ class KnnClassifier : public Classifier {
   int k_ = 3, kdtree_max_dims_ = 16, leaf_size_ = 10;
   std::string algorithm_;
   Matrix X_;
+  std::vector<float> xt_;  ///< X_ dimension-major, for the linear scan
   std::vector<std::int32_t> y_;
   std::array<double, 2> weight_{1.0, 1.0};
   std::unique_ptr<Index> index_;

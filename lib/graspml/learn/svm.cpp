@@ -5,7 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstdint>
 #include <mutex>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "graspml/learn/blob.hpp"
 #include "graspml/learn/cross_validation.hpp"
@@ -37,6 +41,11 @@ struct SvmClassifier::Impl {
   svm_parameter param{};
   svm_model model{};
   double* coef_ptr = nullptr;
+  // Dense copy for prediction: support vectors dimension-major (svt[j * l + i]
+  // is coordinate j of SV i), so the squared distances to all SVs accumulate
+  // one dimension at a time over contiguous memory (vectorised), in libsvm's
+  // own summation order.
+  std::vector<double> svt;
 
   void link() {
     sv.resize(nSV[0] + nSV[1]);
@@ -55,6 +64,10 @@ struct SvmClassifier::Impl {
     model.label = label.data();
     model.nSV = nSV.data();
     model.free_sv = 0;
+    const std::size_t l = sv.size();
+    svt.assign(l * static_cast<std::size_t>(d), 0.0);
+    for (std::size_t i = 0; i < l; ++i)
+      for (int j = 0; j < d; ++j) svt[static_cast<std::size_t>(j) * l + i] = nodes[i * (d + 1) + j].value;
   }
 };
 
@@ -71,6 +84,13 @@ SvmClassifier::SvmClassifier(const nlohmann::json& p) : params_(p), impl_(std::m
   prm.cache_size = param_number(p, "svm", "cache_mb", 0, 1e6, true);
   prm.shrinking = param_bool(p, "svm", "shrinking") ? 1 : 0;
   prm.probability = param_bool(p, "svm", "probability") ? 1 : 0;
+  // Optional (bundles written before it existed lack it): memory budget of the
+  // precomputed kernel matrix handed to libsvm; 0 = always libsvm's own kernel.
+  kernel_matrix_mb_ = p.contains("kernel_matrix_mb") ? param_number(p, "svm", "kernel_matrix_mb", 0, 1e7) : 1536.0;
+  // Optional: "own" runs libsvm's Platt cross-validation step by step here
+  // with a private rand() (thread-safe, same result); "libsvm" leaves it to
+  // svm_train under a process-wide lock (the reference in the unit tests).
+  platt_cv_ = p.contains("platt_cv") ? param_choice(p, "svm", "platt_cv", {"own", "libsvm"}) : std::string("own");
   prm.nr_weight = 0;
   prm.weight_label = nullptr;
   prm.weight = nullptr;
@@ -82,21 +102,270 @@ SvmClassifier::SvmClassifier(const nlohmann::json& p) : params_(p), impl_(std::m
 
 SvmClassifier::~SvmClassifier() = default;
 
+namespace {
+// Squared distances from q to every support vector, d2[i] = Σ_j (q_j - sv_ij)²
+// summed over j in order — the same operations and order as libsvm's
+// Kernel::k_function for RBF, so d2 is bit-identical to libsvm's. The loop runs
+// over SVs (contiguous in svt), so it vectorises without reassociation; the
+// translation unit is compiled with -ffp-contract=off so no FMA changes the
+// rounding. GCC builds clones for AVX-512 / AVX2 chosen at load time.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void squared_distances(const double* svt, std::size_t l, int d, const double* q, double* d2) {
+  for (std::size_t i = 0; i < l; ++i) d2[i] = 0.0;
+  for (int j = 0; j < d; ++j) {
+    const double* s = svt + static_cast<std::size_t>(j) * l;
+    const double qj = q[j];
+    for (std::size_t i = 0; i < l; ++i) {
+      const double t = qj - s[i];
+      d2[i] += t * t;
+    }
+  }
+}
+
+// libsvm 3.24's sigmoid_predict (Platt's sigmoid, written to avoid
+// cancellation in 1 - p).
+double sigmoid_predict(double dec, double A, double B) {
+  const double fApB = dec * A + B;
+  if (fApB >= 0) return std::exp(-fApB) / (1.0 + std::exp(-fApB));
+  return 1.0 / (1 + std::exp(fApB));
+}
+
+#if defined(__GLIBC__)
+// glibc's rand() after srand(seed) with private state: rand() is random_r on a
+// TYPE_3 state of 128 bytes, which initstate_r with a 128-byte buffer also
+// selects, so the sequence is the same (unit test Svm.OwnPlattEqualsLibsvmPlatt).
+class GlibcRand {
+ public:
+  explicit GlibcRand(unsigned seed) { initstate_r(seed, state_, sizeof state_, &buf_); }
+  int operator()() {
+    std::int32_t r = 0;
+    random_r(&buf_, &r);
+    return r;
+  }
+
+ private:
+  random_data buf_{};
+  char state_[128]{};
+};
+constexpr bool kPrivateRand = true;
+#else
+class GlibcRand {
+ public:
+  explicit GlibcRand(unsigned) {}
+  int operator()() { return 0; }
+};
+constexpr bool kPrivateRand = false;
+#endif
+
+// libsvm 3.24's sigmoid_train: Platt's sigmoid fitted by Newton's method with
+// backtracking (Lin, Lin & Weng 2007), targets smoothed by the class priors.
+void sigmoid_train(int l, const double* dec, const double* labels, double& A, double& B) {
+  double prior1 = 0, prior0 = 0;
+  for (int i = 0; i < l; ++i) (labels[i] > 0 ? prior1 : prior0) += 1;
+  const int max_iter = 100;
+  const double min_step = 1e-10, sigma = 1e-12, eps = 1e-5;
+  const double hiTarget = (prior1 + 1.0) / (prior1 + 2.0), loTarget = 1 / (prior0 + 2.0);
+  std::vector<double> t(l);
+  A = 0.0;
+  B = std::log((prior0 + 1.0) / (prior1 + 1.0));
+  double fval = 0.0;
+  for (int i = 0; i < l; ++i) {
+    t[i] = labels[i] > 0 ? hiTarget : loTarget;
+    const double fApB = dec[i] * A + B;
+    if (fApB >= 0)
+      fval += t[i] * fApB + std::log(1 + std::exp(-fApB));
+    else
+      fval += (t[i] - 1) * fApB + std::log(1 + std::exp(fApB));
+  }
+  for (int iter = 0; iter < max_iter; ++iter) {
+    double h11 = sigma, h22 = sigma, h21 = 0.0, g1 = 0.0, g2 = 0.0;
+    for (int i = 0; i < l; ++i) {
+      const double fApB = dec[i] * A + B;
+      double p, q;
+      if (fApB >= 0) {
+        p = std::exp(-fApB) / (1.0 + std::exp(-fApB));
+        q = 1.0 / (1.0 + std::exp(-fApB));
+      } else {
+        p = 1.0 / (1.0 + std::exp(fApB));
+        q = std::exp(fApB) / (1.0 + std::exp(fApB));
+      }
+      const double d2 = p * q;
+      h11 += dec[i] * dec[i] * d2;
+      h22 += d2;
+      h21 += dec[i] * d2;
+      const double d1 = t[i] - p;
+      g1 += dec[i] * d1;
+      g2 += d1;
+    }
+    if (std::fabs(g1) < eps && std::fabs(g2) < eps) break;
+    const double det = h11 * h22 - h21 * h21;
+    const double dA = -(h22 * g1 - h21 * g2) / det;
+    const double dB = -(-h21 * g1 + h11 * g2) / det;
+    const double gd = g1 * dA + g2 * dB;
+    double stepsize = 1;
+    while (stepsize >= min_step) {
+      const double newA = A + stepsize * dA, newB = B + stepsize * dB;
+      double newf = 0.0;
+      for (int i = 0; i < l; ++i) {
+        const double fApB = dec[i] * newA + newB;
+        if (fApB >= 0)
+          newf += t[i] * fApB + std::log(1 + std::exp(-fApB));
+        else
+          newf += (t[i] - 1) * fApB + std::log(1 + std::exp(fApB));
+      }
+      if (newf < fval + 0.0001 * stepsize * gd) {
+        A = newA;
+        B = newB;
+        fval = newf;
+        break;
+      }
+      stepsize = stepsize / 2.0;
+    }
+    if (stepsize < min_step) break;  // line search fails: keep the last A, B (as libsvm)
+  }
+}
+
+// libsvm 3.24's svm_binary_svc_probability for the two-class problem `prob`
+// (its rows grouped by class, y = +1 for label[0], -1 for label[1], as
+// svm_train builds it): shuffle with rand(), five folds, each trained with
+// C = 1 and class weights Cp, Cn, decision values of the held-out fold, then
+// sigmoid_train. Done here only so that the shuffle uses a private generator:
+// libsvm's rand() is process-global, so it had to be trained under one lock and
+// folds could not train in parallel. Same operations in the same order, so A
+// and B equal libsvm's (unit test Svm.OwnPlattEqualsLibsvmPlatt).
+void binary_svc_probability(const svm_problem& prob, const svm_parameter& param, double Cp, double Cn, unsigned seed,
+                            double& probA, double& probB) {
+  const int l = prob.l, nr_fold = 5;
+  std::vector<int> perm(l);
+  std::vector<double> dec(l);
+  GlibcRand rnd(seed);
+  for (int i = 0; i < l; ++i) perm[i] = i;
+  for (int i = 0; i < l; ++i) std::swap(perm[i], perm[i + rnd() % (l - i)]);
+  for (int f = 0; f < nr_fold; ++f) {
+    const int begin = f * l / nr_fold, end = (f + 1) * l / nr_fold;
+    svm_problem sub{};
+    std::vector<svm_node*> sx;
+    std::vector<double> sy;
+    for (int j = 0; j < l; ++j) {
+      if (j >= begin && j < end) continue;
+      sx.push_back(prob.x[perm[j]]);
+      sy.push_back(prob.y[perm[j]]);
+    }
+    sub.l = static_cast<int>(sx.size());
+    sub.x = sx.data();
+    sub.y = sy.data();
+    int p_count = 0, n_count = 0;
+    for (double v : sy) (v > 0 ? p_count : n_count)++;
+    if (p_count == 0 && n_count == 0) {
+      for (int j = begin; j < end; ++j) dec[perm[j]] = 0;
+    } else if (p_count > 0 && n_count == 0) {
+      for (int j = begin; j < end; ++j) dec[perm[j]] = 1;
+    } else if (p_count == 0 && n_count > 0) {
+      for (int j = begin; j < end; ++j) dec[perm[j]] = -1;
+    } else {
+      svm_parameter sp = param;
+      sp.probability = 0;
+      sp.C = 1.0;
+      int wl[2] = {+1, -1};
+      double w[2] = {Cp, Cn};
+      sp.nr_weight = 2;
+      sp.weight_label = wl;
+      sp.weight = w;
+      svm_model* sm = svm_train(&sub, &sp);
+      for (int j = begin; j < end; ++j) {
+        svm_predict_values(sm, prob.x[perm[j]], &dec[perm[j]]);
+        dec[perm[j]] *= sm->label[0];  // +1/-1 order, as libsvm
+      }
+      svm_free_and_destroy_model(&sm);
+    }
+  }
+  sigmoid_train(l, dec.data(), prob.y, probA, probB);
+}
+
+// Storage of the precomputed problem. libsvm reads K(i, j) as
+// x[i][x[j][0].value].value, so every kernel value it fetches also touches the
+// first node of another row, rows n * 16 bytes apart: with 4 KB pages nearly
+// every fetch is a TLB miss. Transparent huge pages (2 MB) where the kernel
+// allows them on request (madvise) remove most of them.
+struct NodeBuffer {
+  svm_node* data = nullptr;
+  NodeBuffer() = default;
+  NodeBuffer(const NodeBuffer&) = delete;
+  NodeBuffer& operator=(const NodeBuffer&) = delete;
+  ~NodeBuffer() { std::free(data); }
+  void allocate(std::size_t count) {
+    constexpr std::size_t huge = std::size_t{2} << 20;
+    const std::size_t bytes = (count * sizeof(svm_node) + huge - 1) / huge * huge;
+    data = static_cast<svm_node*>(std::aligned_alloc(huge, bytes));
+    if (!data) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    madvise(data, bytes, MADV_HUGEPAGE);  // advice only: without THP it is ignored
+#endif
+  }
+};
+
+// The RBF Gram matrix of X (n x d) as libsvm's PRECOMPUTED problem: row i is
+// {0: i + 1 (the sample's serial number), 1..n: K(x_i, x_j), -1}. The kernel is
+// exp(-γ (|x_i|² + |x_j|² - 2 x_i·x_j)), the formula libsvm's own training
+// kernel (Kernel::kernel_rbf) uses, with the dot products from one Eigen
+// matrix product per block of rows instead of libsvm's sparse merge loop.
+void gram_nodes(const Matrix& X, double gamma, NodeBuffer& nodes) {
+  const Eigen::Index n = X.rows();
+  using MatD = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const MatD Xd = X.cast<double>();
+  const Eigen::VectorXd sq = Xd.rowwise().squaredNorm();
+  const std::size_t stride = static_cast<std::size_t>(n) + 2;
+  nodes.allocate(stride * static_cast<std::size_t>(n));
+  const Eigen::Index block = 256;
+  MatD G;
+  for (Eigen::Index b = 0; b < n; b += block) {
+    const Eigen::Index m = std::min(block, n - b);
+    G.noalias() = Xd.middleRows(b, m) * Xd.transpose();
+    for (Eigen::Index r = 0; r < m; ++r) {
+      const Eigen::Index i = b + r;
+      svm_node* row = nodes.data + static_cast<std::size_t>(i) * stride;
+      row[0] = {0, static_cast<double>(i + 1)};
+      auto k = (-gamma * ((sq[i] + sq.array()).transpose() - 2 * G.row(r).array())).exp().eval();
+      for (Eigen::Index j = 0; j < n; ++j) row[j + 1] = {static_cast<int>(j + 1), k[j]};
+      row[n + 1] = {-1, 0.0};
+    }
+  }
+}
+}  // namespace
+
 void SvmClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const FitOptions& opt) {
   const int n = static_cast<int>(X.rows());
   const int d = static_cast<int>(X.cols());
-  std::vector<svm_node> xs(static_cast<std::size_t>(n) * (d + 1));
+  svm_parameter prm = impl_->param;
+  // libsvm evaluates the RBF kernel through its sparse node lists (a merge
+  // loop per pair), and with probability outputs it trains six times (five for
+  // Platt's internal CV, then the final model) recomputing the kernel each time.
+  // Handing it the Gram matrix once (PRECOMPUTED) leaves the SMO solver and
+  // Platt's fit untouched and costs one Eigen product; within the memory budget
+  // only (n² nodes of 16 bytes). Benchmark in docs/classifiers.md.
+  const double gram_mb = 16.0 * (static_cast<double>(n) + 2) * n / (1024.0 * 1024.0);
+  const bool precomputed = kernel_matrix_mb_ > 0 && gram_mb <= kernel_matrix_mb_;
+  std::vector<svm_node> xs;
+  NodeBuffer gram;
   std::vector<svm_node*> rows(n);
   std::vector<double> ys(n);
-  for (int i = 0; i < n; ++i) {
-    svm_node* r = xs.data() + static_cast<std::size_t>(i) * (d + 1);
-    for (int j = 0; j < d; ++j) r[j] = {j + 1, static_cast<double>(X(i, j))};
-    r[d] = {-1, 0.0};
-    rows[i] = r;
-    ys[i] = y[i];
+  if (precomputed) {
+    gram_nodes(X, prm.gamma, gram);
+    prm.kernel_type = PRECOMPUTED;
+    for (int i = 0; i < n; ++i) rows[i] = gram.data + static_cast<std::size_t>(i) * (n + 2);
+  } else {
+    xs.resize(static_cast<std::size_t>(n) * (d + 1));
+    for (int i = 0; i < n; ++i) {
+      svm_node* r = xs.data() + static_cast<std::size_t>(i) * (d + 1);
+      for (int j = 0; j < d; ++j) r[j] = {j + 1, static_cast<double>(X(i, j))};
+      r[d] = {-1, 0.0};
+      rows[i] = r;
+    }
   }
+  for (int i = 0; i < n; ++i) ys[i] = y[i];
   svm_problem prob{n, ys.data(), rows.data()};
-  svm_parameter prm = impl_->param;
   int wl[2] = {0, 1};
   double w[2] = {opt.class_weight[0], opt.class_weight[1]};
   if (w[0] != 1.0 || w[1] != 1.0) {
@@ -105,15 +374,42 @@ void SvmClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const F
     prm.weight = w;
   }
   if (const char* err = svm_check_parameter(&prob, &prm)) throw UsageError(std::string("svm: ") + err);
+  static std::once_flag quiet;
+  std::call_once(quiet, [] { svm_set_print_string_function(&silent_print); });
+  const auto seed = static_cast<unsigned>(opt.seed ^ (opt.seed >> 32));
   svm_model* m = nullptr;
-  {
+  double probA = 0, probB = 0;
+  const bool own_platt = prm.probability && kPrivateRand && platt_cv_ == "own";
+  if (own_platt) {
+    // svm_train's own order: Platt's estimate on the class-grouped problem
+    // (label[0] = the class of the first sample), then the final model.
+    const double first = ys[0];
+    std::vector<svm_node*> gx;
+    std::vector<double> gy;
+    for (int pass = 0; pass < 2; ++pass)
+      for (int i = 0; i < n; ++i)
+        if ((ys[i] == first) == (pass == 0)) {
+          gx.push_back(rows[i]);
+          gy.push_back(pass == 0 ? +1.0 : -1.0);
+        }
+    auto weighted_c = [&](double label) {
+      for (int k = 0; k < prm.nr_weight; ++k)
+        if (prm.weight_label[k] == static_cast<int>(label)) return prm.C * prm.weight[k];
+      return prm.C;
+    };
+    svm_problem grouped{n, gy.data(), gx.data()};
+    binary_svc_probability(grouped, prm, weighted_c(first), weighted_c(1 - first), seed, probA, probB);
+    prm.probability = 0;
+    m = svm_train(&prob, &prm);
+  } else {
     std::lock_guard<std::mutex> lock(libsvm_mutex());
-    svm_set_print_string_function(&silent_print);
-    std::srand(static_cast<unsigned>(opt.seed ^ (opt.seed >> 32)));
+    std::srand(seed);
     m = svm_train(&prob, &prm);
   }
   if (!m) throw Error("svm: libsvm failed to train");
   // Copy the model out of libsvm (its SVs point into `xs`, freed on return).
+  // A precomputed model's SV holds the sample's serial number; the stored
+  // model is the equivalent RBF model over the original feature vectors.
   Impl& s = *impl_;
   s.d = d;
   s.label.assign(m->label, m->label + 2);
@@ -124,35 +420,90 @@ void SvmClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const F
   s.probB.clear();
   if (m->probA) s.probA.assign(m->probA, m->probA + 1);
   if (m->probB) s.probB.assign(m->probB, m->probB + 1);
+  if (own_platt) {
+    s.probA = {probA};
+    s.probB = {probB};
+  }
   s.nodes.resize(static_cast<std::size_t>(m->l) * (d + 1));
-  for (int i = 0; i < m->l; ++i) std::copy(m->SV[i], m->SV[i] + d + 1, s.nodes.data() + static_cast<std::size_t>(i) * (d + 1));
+  for (int i = 0; i < m->l; ++i) {
+    svm_node* r = s.nodes.data() + static_cast<std::size_t>(i) * (d + 1);
+    if (precomputed) {
+      const int row = static_cast<int>(m->SV[i][0].value) - 1;
+      for (int j = 0; j < d; ++j) r[j] = {j + 1, static_cast<double>(X(row, j))};
+      r[d] = {-1, 0.0};
+    } else {
+      std::copy(m->SV[i], m->SV[i] + d + 1, r);
+    }
+  }
   svm_free_and_destroy_model(&m);
   s.link();
 }
 
 double SvmClassifier::decision_value(const float* x) const {
   const Impl& s = *impl_;
-  std::vector<svm_node> q(s.d + 1);
-  for (int j = 0; j < s.d; ++j) q[j] = {j + 1, static_cast<double>(x[j])};
-  q[s.d] = {-1, 0.0};
-  double dec = 0;
-  svm_predict_values(&s.model, q.data(), &dec);
+  const std::size_t l = s.sv.size();
+  double qbuf[512];
+  std::vector<double> qv;
+  double* q = qbuf;
+  if (s.d > 512) {
+    qv.resize(s.d);
+    q = qv.data();
+  }
+  for (int j = 0; j < s.d; ++j) q[j] = x[j];
+  thread_local std::vector<double> d2;
+  d2.resize(l);
+  squared_distances(s.svt.data(), l, s.d, q, d2.data());
+  // Σ α_i y_i exp(-γ d²_i) - ρ as svm_predict_values; Eigen's vectorised exp
+  // and dot order differ from libsvm's scalar loop by a few ulps only.
+  const Eigen::Map<const Eigen::ArrayXd> dist(d2.data(), static_cast<Eigen::Index>(l));
+  const Eigen::Map<const Eigen::ArrayXd> coef(s.coef.data(), static_cast<Eigen::Index>(l));
+  const double dec = (coef * (-s.param.gamma * dist).exp()).sum() - s.rho[0];
   // libsvm's decision value is positive towards label[0].
   return s.label[0] == 1 ? dec : -dec;
 }
 
 double SvmClassifier::probability(const float* x) const {
   const Impl& s = *impl_;
-  if (!s.model.probA) return 1.0 / (1.0 + std::exp(-decision_value(x)));
+  const double dec = decision_value(x);
+  if (s.probA.empty()) return 1.0 / (1.0 + std::exp(-dec));
+  // svm_predict_probability (libsvm >= 3.22) for two classes: the pairwise
+  // Platt probability of label[0], clamped to [1e-7, 1 - 1e-7], is the result
+  // (pairwise coupling is only run for more than two classes).
+  const double dec0 = s.label[0] == 1 ? dec : -dec;
+  const double p0 = std::min(std::max(sigmoid_predict(dec0, s.probA[0], s.probB[0]), 1e-7), 1 - 1e-7);
+  return s.label[0] == 1 ? p0 : 1 - p0;
+}
+
+int SvmClassifier::predict(const float* x) const {
+  const Impl& s = *impl_;
+  const double dec = decision_value(x);
+  const double dec0 = s.label[0] == 1 ? dec : -dec;  // libsvm's sign: towards label[0]
+  if (!s.probA.empty()) {
+    // svm_predict_probability's label: label[1] only if its probability
+    // 1 - p0 is strictly larger.
+    const double p0 = std::min(std::max(sigmoid_predict(dec0, s.probA[0], s.probB[0]), 1e-7), 1 - 1e-7);
+    return 1 - p0 > p0 ? s.label[1] : s.label[0];
+  }
+  // svm_predict for two classes: label[0] when the decision value is > 0.
+  return dec0 > 0 ? s.label[0] : s.label[1];
+}
+
+double SvmClassifier::libsvm_probability(const float* x) const {
+  const Impl& s = *impl_;
   std::vector<svm_node> q(s.d + 1);
   for (int j = 0; j < s.d; ++j) q[j] = {j + 1, static_cast<double>(x[j])};
   q[s.d] = {-1, 0.0};
+  if (!s.model.probA) {
+    double dec = 0;
+    svm_predict_values(&s.model, q.data(), &dec);
+    return 1.0 / (1.0 + std::exp(-(s.label[0] == 1 ? dec : -dec)));
+  }
   double pr[2];
   svm_predict_probability(&s.model, q.data(), pr);
   return s.label[0] == 1 ? pr[0] : pr[1];
 }
 
-int SvmClassifier::predict(const float* x) const {
+int SvmClassifier::libsvm_predict(const float* x) const {
   const Impl& s = *impl_;
   std::vector<svm_node> q(s.d + 1);
   for (int j = 0; j < s.d; ++j) q[j] = {j + 1, static_cast<double>(x[j])};
@@ -165,6 +516,11 @@ int SvmClassifier::predict(const float* x) const {
 }
 
 std::size_t SvmClassifier::support_vector_count() const { return impl_->sv.size(); }
+
+std::vector<double> SvmClassifier::platt_parameters() const {
+  if (impl_->probA.empty()) return {};
+  return {impl_->probA[0], impl_->probB[0]};
+}
 
 nlohmann::json SvmClassifier::save_state() const {
   const Impl& s = *impl_;

@@ -14,7 +14,10 @@ namespace graspml::learn {
 class SvmClassifier : public Classifier {
  public:
   /// params: C > 0, gamma > 0, probability (bool), eps > 0, cache_mb > 0,
-  /// shrinking (bool), grid {...} (used by grid_search only). UsageError otherwise.
+  /// shrinking (bool), kernel_matrix_mb >= 0 (optional; training hands libsvm
+  /// the precomputed Gram matrix when it fits in this many MB), platt_cv
+  /// own|libsvm (optional; see svm.cpp), grid {...}
+  /// (used by grid_search only). UsageError otherwise.
   explicit SvmClassifier(const nlohmann::json& params);
   ~SvmClassifier() override;
 
@@ -28,7 +31,14 @@ class SvmClassifier : public Classifier {
   /// decision value when probability outputs are off (svm-predict -b 0).
   int predict(const float* x) const override;
   /// Decision value f(x) = Σ α_i y_i K(x_i, x) - ρ, positive towards stable.
+  /// probability, predict and decision_value use a dense evaluation of the
+  /// libsvm model (support vectors in one contiguous array, libsvm's own Platt
+  /// sigmoid and pairwise coupling); it agrees with libsvm's to ~1e-15.
   double decision_value(const float* x) const;
+  /// The same through libsvm itself (svm_predict_probability / svm_predict on
+  /// the sparse model) — the reference the dense path is tested against.
+  double libsvm_probability(const float* x) const;
+  int libsvm_predict(const float* x) const;
 
   nlohmann::json save_state() const override;
   void load_state(const nlohmann::json& state) override;
@@ -37,6 +47,8 @@ class SvmClassifier : public Classifier {
   /// svm-predict. IoError if it cannot be written.
   void write_libsvm_model(const std::string& path) const;
   std::size_t support_vector_count() const;
+  /// Platt's sigmoid parameters (A, B) of the model; empty without probabilities.
+  std::vector<double> platt_parameters() const;
 
  protected:
   void fit_impl(const Matrix& X, const std::vector<int>& y, const FitOptions& opt) override;
@@ -44,6 +56,8 @@ class SvmClassifier : public Classifier {
  private:
   struct Impl;
   nlohmann::json params_;
+  double kernel_matrix_mb_ = 1536;
+  std::string platt_cv_ = "own";
   std::unique_ptr<Impl> impl_;
 };
 

@@ -366,3 +366,120 @@ TEST(Svm, ProbabilitiesEqualLibsvmSvmPredict) {
     EXPECT_NEAR(stable, c->probability(test.X.row(i).data()), 1e-6 + 1e-5 * stable) << i;
   }
 }
+
+namespace {
+// n samples of d dimensions, labels from a non-linear rule with noise (a
+// dense, overlapping problem: thousands of kernel terms, many bounded SVs).
+Data dense_set(int n, int d, std::uint64_t seed) {
+  util::Rng rng(seed);
+  Data s{Matrix(n, d), std::vector<int>(n)};
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < d; ++j) s.X(i, j) = static_cast<float>(rng.normal(0, 1));
+    const double score = s.X(i, 0) * s.X(i, 1) + 0.5 * s.X(i, 2) + rng.normal(0, 0.3);
+    s.y[i] = score > 0 ? 1 : 0;
+  }
+  return s;
+}
+}  // namespace
+
+TEST(Svm, DensePathEqualsLibsvmOnManyPoints) {
+  // The dense evaluator (contiguous SVs, libsvm's Platt sigmoid and pairwise
+  // coupling) against libsvm's own svm_predict_probability / svm_predict on the
+  // same model, on training and fresh points, with and without probabilities.
+  for (bool prob : {true, false}) {
+    for (int d : {2, 25}) {
+      const auto train = d == 2 ? xor_set(300, 16) : dense_set(500, d, 21);
+      const auto test = d == 2 ? xor_set(1000, 17) : dense_set(1000, d, 22);
+      auto c = fitted("svm", train, {{"C", d == 2 ? 10.0 : 0.4}, {"probability", prob}});
+      const auto& s = dynamic_cast<const SvmClassifier&>(*c);
+      ASSERT_GT(s.support_vector_count(), 20u);
+      for (const Data* set : {&train, &test}) {
+        for (Eigen::Index i = 0; i < set->X.rows(); ++i) {
+          const float* x = set->X.row(i).data();
+          ASSERT_NEAR(s.probability(x), s.libsvm_probability(x), 1e-12) << "d " << d << " prob " << prob << " row " << i;
+          ASSERT_EQ(s.predict(x), s.libsvm_predict(x)) << "d " << d << " prob " << prob << " row " << i;
+        }
+      }
+    }
+  }
+}
+
+TEST(Svm, PrecomputedKernelTrainsTheSameModelAsLibsvmsKernel) {
+  // Training through the precomputed Gram matrix must solve the same problem as
+  // libsvm's own RBF kernel (kernel_matrix_mb = 0): same support vectors, and
+  // decision values equal to libsvm's stopping tolerance.
+  const auto train = dense_set(600, 25, 31), test = dense_set(300, 25, 32);
+  auto a = fitted("svm", train);
+  auto b = fitted("svm", train, {{"kernel_matrix_mb", 0}});
+  const auto& sa = dynamic_cast<const SvmClassifier&>(*a);
+  const auto& sb = dynamic_cast<const SvmClassifier&>(*b);
+  EXPECT_EQ(sa.support_vector_count(), sb.support_vector_count());
+  int same = 0;
+  for (Eigen::Index i = 0; i < test.X.rows(); ++i) {
+    const float* x = test.X.row(i).data();
+    EXPECT_NEAR(sa.decision_value(x), sb.decision_value(x), 1e-3) << i;
+    EXPECT_NEAR(sa.probability(x), sb.probability(x), 1e-3) << i;
+    same += sa.predict(x) == sb.predict(x);
+  }
+  EXPECT_GE(same, test.X.rows() - 1);
+}
+
+TEST(AdaBoost, OwnStumpsEqualOpenCv) {
+  // The hand-written Real AdaBoost stumps against cv::ml::Boost on the same
+  // data: the same feature and threshold in every round, leaf values equal to
+  // rounding, the same margin everywhere (continuous data: no tied values).
+  for (int d : {2, 25}) {
+    const auto train = d == 2 ? xor_set(400, 41) : dense_set(800, d, 42);
+    const auto test = d == 2 ? xor_set(500, 43) : dense_set(500, d, 44);
+    auto own = fitted("adaboost", train);
+    auto ocv = fitted("adaboost", train, {{"implementation", "opencv"}});
+    const auto& a = dynamic_cast<const AdaBoostClassifier&>(*own);
+    const auto& b = dynamic_cast<const AdaBoostClassifier&>(*ocv);
+    ASSERT_TRUE(a.uses_own_stumps({}));
+    ASSERT_FALSE(b.uses_own_stumps({}));
+    ASSERT_EQ(a.tree_count(), 200);
+    ASSERT_EQ(b.tree_count(), 200);
+    ASSERT_EQ(a.tree_vars().size(), b.tree_vars().size());
+    for (std::size_t i = 0; i < a.tree_vars().size(); ++i) {
+      ASSERT_EQ(a.tree_vars()[i], b.tree_vars()[i]) << "d " << d << " node " << i;
+      ASSERT_EQ(a.tree_thresholds()[i], b.tree_thresholds()[i]) << "d " << d << " node " << i;
+      if (a.tree_vars()[i] < 0) ASSERT_NEAR(a.tree_values()[i], b.tree_values()[i], 1e-9) << "d " << d << " node " << i;
+    }
+    for (const Data* s : {&train, &test})
+      for (Eigen::Index i = 0; i < s->X.rows(); ++i) {
+        ASSERT_NEAR(a.margin(s->X.row(i).data()), b.margin(s->X.row(i).data()), 1e-8) << i;
+        ASSERT_EQ(a.predict(s->X.row(i).data()), b.predict(s->X.row(i).data())) << i;
+      }
+  }
+}
+
+TEST(Svm, OwnPlattEqualsLibsvmPlatt) {
+  // Platt's internal 5-fold estimate run here with a private rand() against
+  // libsvm's own (svm_train with probability, srand + global rand() under a
+  // lock): the same A, B and the same model, with and without class weights
+  // and with the class of the first sample either stable or unstable.
+  for (int variant = 0; variant < 3; ++variant) {
+    auto train = dense_set(400, 25, 51 + variant);
+    if (variant == 1) std::swap(train.y[0], train.y[1] == train.y[0] ? train.y[2] : train.y[1]);
+    FitOptions fo;
+    fo.seed = 7 + variant;
+    if (variant == 2) fo.class_weight = {0.7, 1.6};
+    auto own = make_classifier("svm");
+    auto ref = make_classifier("svm", {{"platt_cv", "libsvm"}});
+    own->fit(train.X, train.y, fo);
+    ref->fit(train.X, train.y, fo);
+    const auto a = dynamic_cast<const SvmClassifier&>(*own).platt_parameters();
+    const auto b = dynamic_cast<const SvmClassifier&>(*ref).platt_parameters();
+    ASSERT_EQ(a.size(), 2u);
+    ASSERT_EQ(b.size(), 2u);
+    EXPECT_NEAR(a[0], b[0], 1e-12 * std::abs(b[0])) << variant;
+    EXPECT_NEAR(a[1], b[1], 1e-12 * std::abs(b[1]) + 1e-15) << variant;
+    for (Eigen::Index i = 0; i < train.X.rows(); ++i)
+      ASSERT_NEAR(own->probability(train.X.row(i).data()), ref->probability(train.X.row(i).data()), 1e-12) << i;
+    // The comparison is sensitive to the shuffle: another seed gives another A.
+    fo.seed += 1;
+    auto other = make_classifier("svm");
+    other->fit(train.X, train.y, fo);
+    EXPECT_GT(std::abs(dynamic_cast<const SvmClassifier&>(*other).platt_parameters()[0] - a[0]), 1e-9) << variant;
+  }
+}
