@@ -8,6 +8,7 @@
 //
 // DATA.bin: int64 n, int64 d, float32 X[n*d] (row-major), int8 y[n], int32 fold[n].
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -18,9 +19,20 @@
 #include "graspml/learn/cross_validation.hpp"
 #include "graspml/learn/gmm.hpp"
 #include "graspml/learn/model_bundle.hpp"
+#include "graspml/learn/svm.hpp"
 
 using namespace graspml;
 using Clock = std::chrono::steady_clock;
+
+namespace {
+// CPU time of this thread: on a shared machine the wall time of a short call
+// includes waiting for the CPU; both are reported.
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 2) {
@@ -76,10 +88,17 @@ int main(int argc, char** argv) {
     m->fit(X, y, fo);
     const int reps = 2000;
     volatile double sink = 0;
+    for (int r = 0; r < 100; ++r) sink = sink + m->probability(X.row(r % n).data());  // warm caches
+    const double c1 = thread_cpu_seconds();
     const auto t1 = Clock::now();
     for (int r = 0; r < reps; ++r) sink = sink + m->probability(X.row(r % n).data());
     const double lat_us = std::chrono::duration<double, std::micro>(Clock::now() - t1).count() / reps;
-    nlohmann::json row = {{"classifier", type}, {"cv_seconds", cv_s}, {"accuracy", acc}, {"latency_us", lat_us}};
+    const double lat_cpu_us = (thread_cpu_seconds() - c1) * 1e6 / reps;
+    nlohmann::json row = {{"classifier", type}, {"cv_seconds", cv_s},         {"accuracy", acc},
+                          {"latency_us", lat_us}, {"latency_cpu_us", lat_cpu_us}};
+    if (type == "svm")
+      row["support_vectors"] = dynamic_cast<const learn::SvmClassifier&>(dynamic_cast<learn::Pipeline&>(*m).classifier())
+                                   .support_vector_count();
     if (type == "gmm") {
       const auto& g = dynamic_cast<const learn::GmmClassifier&>(dynamic_cast<learn::Pipeline&>(*m).classifier());
       row["components"] = {g.components(0), g.components(1)};

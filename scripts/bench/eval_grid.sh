@@ -27,8 +27,13 @@ for d in D1 D2 D3 D4 D5 D6 D7 D8 D9 D10 D11; do
 done
 rm -rf "$work/eval"
 echo "== eval: ${#data[@]} data sets x all features x all classifiers, 10-fold"
+# The machine is shared: the load average at start and end and the CPU time
+# (user + sys of all threads) go with the wall time.
+echo "== load at start: $(cut -d' ' -f1-3 /proc/loadavg)"
 start=$(date +%s.%N)
-"$gm" eval --data "${data[@]}" --features "${EVAL_FEATURES:-all}" --classifiers "${EVAL_CLASSIFIERS:-all}" --threads "$threads" -o "$work/eval" -q ${EVAL_ARGS:-}
+/usr/bin/time -f "== cpu time: %U s user + %S s sys, max RSS %M KB" \
+  "$gm" eval --data "${data[@]}" --features "${EVAL_FEATURES:-all}" --classifiers "${EVAL_CLASSIFIERS:-all}" --threads "$threads" -o "$work/eval" -q ${EVAL_ARGS:-}
 end=$(date +%s.%N)
+echo "== load at end: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "== wall time: $(echo "$end - $start" | bc) s"
 echo "== matrix: $work/eval/matrix.md"

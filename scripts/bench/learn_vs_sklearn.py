@@ -126,12 +126,13 @@ def run_sklearn(X, y, folds, types):
         cv = time.perf_counter() - t0
         m = make().fit(X, y)
         reps = 200
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         for r in range(reps):
             m.predict_proba(X[r:r + 1])
         lat = (time.perf_counter() - t1) / reps * 1e6
+        lat_cpu = (time.thread_time() - c1) / reps * 1e6
         out.append({"classifier": name, "cv_seconds": cv, "accuracy": 100.0 * correct / len(y), "latency_us": lat,
-                    "load": [load0, os.getloadavg()[0]], "when": time.strftime("%Y-%m-%d %H:%M", time.gmtime())})
+                    "latency_cpu_us": lat_cpu, "load": [load0, os.getloadavg()[0]], "when": time.strftime("%Y-%m-%d %H:%M", time.gmtime())})
         print(f"sklearn {name}: cv {cv:.2f} s, accuracy {out[-1]['accuracy']:.2f} %, latency {lat:.1f} us",
               file=sys.stderr)
     return out
@@ -189,13 +190,13 @@ def main():
     if a.only_sklearn:
         return
     print(f"| data | classifier | grasp-ml 10-fold CV | scikit-learn 10-fold CV | time ratio | grasp-ml acc. | "
-          f"sklearn acc. | grasp-ml latency | sklearn latency | load (grasp-ml / sklearn) |")
+          f"sklearn acc. | grasp-ml latency (wall, CPU) | sklearn latency | load (grasp-ml / sklearn) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
         g, s = r["graspml"], r["sklearn"]
         print(f"| {a.samples}x{r['dims']} | {r['classifier']} | {g['cv_seconds']:.2f} s | {s['cv_seconds']:.2f} s | "
               f"{g['cv_seconds'] / s['cv_seconds']:.2f} | {g['accuracy']:.2f} % | {s['accuracy']:.2f} % | "
-              f"{g['latency_us']:.1f} µs | {s['latency_us']:.0f} µs | "
+              f"{g['latency_us']:.1f} µs ({g.get('latency_cpu_us', float('nan')):.1f} CPU) | {s['latency_us']:.0f} µs | "
               f"{g['load'][0]:.1f}–{g['load'][1]:.1f} / {s['load'][0]:.1f}–{s['load'][1]:.1f} |")
     if a.json:
         with open(a.json, "w") as f:

@@ -45,7 +45,11 @@ struct SvmClassifier::Impl {
   // is coordinate j of SV i), so the squared distances to all SVs accumulate
   // one dimension at a time over contiguous memory (vectorised), in libsvm's
   // own summation order.
+  // Trained on float features, every SV coordinate is a float: stored as
+  // float (half the memory traffic per prediction) and widened exactly. A
+  // loaded state whose values are not all floats keeps them as double.
   std::vector<double> svt;
+  std::vector<float> svt_f;
 
   void link() {
     sv.resize(nSV[0] + nSV[1]);
@@ -66,8 +70,19 @@ struct SvmClassifier::Impl {
     model.free_sv = 0;
     const std::size_t l = sv.size();
     svt.assign(l * static_cast<std::size_t>(d), 0.0);
+    bool all_float = true;
     for (std::size_t i = 0; i < l; ++i)
-      for (int j = 0; j < d; ++j) svt[static_cast<std::size_t>(j) * l + i] = nodes[i * (d + 1) + j].value;
+      for (int j = 0; j < d; ++j) {
+        const double v = nodes[i * (d + 1) + j].value;
+        svt[static_cast<std::size_t>(j) * l + i] = v;
+        all_float = all_float && static_cast<double>(static_cast<float>(v)) == v;
+      }
+    svt_f.clear();
+    if (all_float) {
+      svt_f.assign(svt.begin(), svt.end());
+      svt.clear();
+      svt.shrink_to_fit();
+    }
   }
 };
 
@@ -119,6 +134,21 @@ void squared_distances(const double* svt, std::size_t l, int d, const double* q,
     const double qj = q[j];
     for (std::size_t i = 0; i < l; ++i) {
       const double t = qj - s[i];
+      d2[i] += t * t;
+    }
+  }
+}
+// The same with float-stored SVs, widened to double before any arithmetic.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void squared_distances_f(const float* svt, std::size_t l, int d, const double* q, double* d2) {
+  for (std::size_t i = 0; i < l; ++i) d2[i] = 0.0;
+  for (int j = 0; j < d; ++j) {
+    const float* s = svt + static_cast<std::size_t>(j) * l;
+    const double qj = q[j];
+    for (std::size_t i = 0; i < l; ++i) {
+      const double t = qj - static_cast<double>(s[i]);
       d2[i] += t * t;
     }
   }
@@ -452,7 +482,10 @@ double SvmClassifier::decision_value(const float* x) const {
   for (int j = 0; j < s.d; ++j) q[j] = x[j];
   thread_local std::vector<double> d2;
   d2.resize(l);
-  squared_distances(s.svt.data(), l, s.d, q, d2.data());
+  if (!s.svt_f.empty())
+    squared_distances_f(s.svt_f.data(), l, s.d, q, d2.data());
+  else
+    squared_distances(s.svt.data(), l, s.d, q, d2.data());
   // Σ α_i y_i exp(-γ d²_i) - ρ as svm_predict_values; Eigen's vectorised exp
   // and dot order differ from libsvm's scalar loop by a few ulps only.
   const Eigen::Map<const Eigen::ArrayXd> dist(d2.data(), static_cast<Eigen::Index>(l));

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "graspml/learn/adaboost.hpp"
+#include "graspml/learn/blob.hpp"
 #include "graspml/learn/classifier.hpp"
 #include "graspml/learn/cross_validation.hpp"
 #include "graspml/learn/gmm.hpp"
@@ -482,4 +483,26 @@ TEST(Svm, OwnPlattEqualsLibsvmPlatt) {
     other->fit(train.X, train.y, fo);
     EXPECT_GT(std::abs(dynamic_cast<const SvmClassifier&>(*other).platt_parameters()[0] - a[0]), 1e-9) << variant;
   }
+}
+
+TEST(Svm, DensePathEqualsLibsvmForDoubleSupportVectors) {
+  // A loaded state whose support vectors are not floats (not from float
+  // features) takes the double-storage path; it must equal libsvm as well.
+  const auto train = dense_set(300, 25, 61), test = dense_set(300, 25, 62);
+  auto c = fitted("svm", train);
+  auto st = c->save_state();
+  auto sv = unblob_f64(st["SV"], "SV");
+  for (auto& v : sv) v += 1e-9 * (1 + std::abs(v));
+  st["SV"] = blob_f64(sv, {static_cast<std::int64_t>(sv.size() / 25), 25});
+  auto d = make_classifier("svm");
+  d->load_state(st);
+  const auto& s = dynamic_cast<const SvmClassifier&>(*d);
+  int differs = 0;
+  for (Eigen::Index i = 0; i < test.X.rows(); ++i) {
+    const float* x = test.X.row(i).data();
+    ASSERT_NEAR(s.probability(x), s.libsvm_probability(x), 1e-12) << i;
+    ASSERT_EQ(s.predict(x), s.libsvm_predict(x)) << i;
+    differs += s.probability(x) != c->probability(x);
+  }
+  EXPECT_GT(differs, 0);  // the perturbation reached the prediction
 }
