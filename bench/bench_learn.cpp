@@ -27,11 +27,14 @@ using Clock = std::chrono::steady_clock;
 namespace {
 // CPU time of this thread: on a shared machine the wall time of a short call
 // includes waiting for the CPU; both are reported.
-double thread_cpu_seconds() {
+double cpu_seconds(clockid_t clock) {
   timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  clock_gettime(clock, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
+double thread_cpu_seconds() { return cpu_seconds(CLOCK_THREAD_CPUTIME_ID); }
+// All threads of the process: the CPU cost of a cross-validation run.
+double process_cpu_seconds() { return cpu_seconds(CLOCK_PROCESS_CPUTIME_ID); }
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -80,9 +83,11 @@ int main(int argc, char** argv) {
   for (const auto& type : types) {
     auto make = [&] { return std::unique_ptr<learn::Classifier>(new learn::Pipeline(names, spec, type, {})); };
     learn::FitOptions fo;
+    const double p0 = process_cpu_seconds();
     const auto t0 = Clock::now();
     const double acc = learn::cross_validation_accuracy(make, X, y, fold, fo, threads);
     const double cv_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double cv_cpu_s = process_cpu_seconds() - p0;
     // Latency: one model fitted on all samples, one sample at a time.
     auto m = make();
     m->fit(X, y, fo);
@@ -94,7 +99,7 @@ int main(int argc, char** argv) {
     for (int r = 0; r < reps; ++r) sink = sink + m->probability(X.row(r % n).data());
     const double lat_us = std::chrono::duration<double, std::micro>(Clock::now() - t1).count() / reps;
     const double lat_cpu_us = (thread_cpu_seconds() - c1) * 1e6 / reps;
-    nlohmann::json row = {{"classifier", type}, {"cv_seconds", cv_s},         {"accuracy", acc},
+    nlohmann::json row = {{"classifier", type}, {"cv_seconds", cv_s}, {"cv_cpu_seconds", cv_cpu_s}, {"accuracy", acc},
                           {"latency_us", lat_us}, {"latency_cpu_us", lat_cpu_us}};
     if (type == "svm")
       row["support_vectors"] = dynamic_cast<const learn::SvmClassifier&>(dynamic_cast<learn::Pipeline&>(*m).classifier())

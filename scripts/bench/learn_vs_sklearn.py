@@ -117,13 +117,14 @@ def run_sklearn(X, y, folds, types):
     for name in types:
         make = sklearn_models()[name]
         load0 = os.getloadavg()[0]
-        t0 = time.perf_counter()
+        t0, p0 = time.perf_counter(), time.process_time()
         correct = 0
         for k in range(10):
             tr, te = folds != k, folds == k
             m = make().fit(X[tr], y[tr])
             correct += int((m.predict(X[te]) == y[te]).sum())
         cv = time.perf_counter() - t0
+        cv_cpu = time.process_time() - p0
         m = make().fit(X, y)
         reps = 200
         t1, c1 = time.perf_counter(), time.thread_time()
@@ -131,9 +132,9 @@ def run_sklearn(X, y, folds, types):
             m.predict_proba(X[r:r + 1])
         lat = (time.perf_counter() - t1) / reps * 1e6
         lat_cpu = (time.thread_time() - c1) / reps * 1e6
-        out.append({"classifier": name, "cv_seconds": cv, "accuracy": 100.0 * correct / len(y), "latency_us": lat,
+        out.append({"classifier": name, "cv_seconds": cv, "cv_cpu_seconds": cv_cpu, "accuracy": 100.0 * correct / len(y), "latency_us": lat,
                     "latency_cpu_us": lat_cpu, "load": [load0, os.getloadavg()[0]], "when": time.strftime("%Y-%m-%d %H:%M", time.gmtime())})
-        print(f"sklearn {name}: cv {cv:.2f} s, accuracy {out[-1]['accuracy']:.2f} %, latency {lat:.1f} us",
+        print(f"sklearn {name}: cv {cv:.2f} s ({cv_cpu:.2f} s CPU), accuracy {out[-1]['accuracy']:.2f} %, latency {lat:.1f} us",
               file=sys.stderr)
     return out
 
@@ -189,14 +190,19 @@ def main():
                 results.append({"dims": d, "classifier": o["classifier"], "graspml": o, "sklearn": t})
     if a.only_sklearn:
         return
-    print(f"| data | classifier | grasp-ml 10-fold CV | scikit-learn 10-fold CV | time ratio | grasp-ml acc. | "
-          f"sklearn acc. | grasp-ml latency (wall, CPU) | sklearn latency | load (grasp-ml / sklearn) |")
+    # Ratios of CPU time: on a shared machine wall times depend on the load.
+    print(f"| data | classifier | grasp-ml 10-fold CV: CPU (wall) | scikit-learn 10-fold CV: CPU (wall) | CPU time ratio | "
+          f"grasp-ml acc. | sklearn acc. | grasp-ml latency: wall (CPU) | sklearn latency: wall (CPU) | "
+          f"load (grasp-ml / sklearn) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
         g, s = r["graspml"], r["sklearn"]
-        print(f"| {a.samples}x{r['dims']} | {r['classifier']} | {g['cv_seconds']:.2f} s | {s['cv_seconds']:.2f} s | "
-              f"{g['cv_seconds'] / s['cv_seconds']:.2f} | {g['accuracy']:.2f} % | {s['accuracy']:.2f} % | "
-              f"{g['latency_us']:.1f} µs ({g.get('latency_cpu_us', float('nan')):.1f} CPU) | {s['latency_us']:.0f} µs | "
+        gc, sc = g.get("cv_cpu_seconds", float("nan")), s.get("cv_cpu_seconds", float("nan"))
+        print(f"| {a.samples}x{r['dims']} | {r['classifier']} | {gc:.2f} s ({g['cv_seconds']:.2f} s) | "
+              f"{sc:.2f} s ({s['cv_seconds']:.2f} s) | "
+              f"{gc / sc:.2f} | {g['accuracy']:.2f} % | {s['accuracy']:.2f} % | "
+              f"{g['latency_us']:.1f} µs ({g.get('latency_cpu_us', float('nan')):.1f}) | "
+              f"{s['latency_us']:.0f} µs ({s.get('latency_cpu_us', float('nan')):.0f}) | "
               f"{g['load'][0]:.1f}–{g['load'][1]:.1f} / {s['load'][0]:.1f}–{s['load'][1]:.1f} |")
     if a.json:
         with open(a.json, "w") as f:

@@ -319,13 +319,20 @@ void binary_svc_probability(const svm_problem& prob, const svm_parameter& param,
 // first node of another row, rows n * 16 bytes apart: with 4 KB pages nearly
 // every fetch is a TLB miss. Transparent huge pages (2 MB) where the kernel
 // allows them on request (madvise) remove most of them.
+// The buffer is kept per thread and reused by the next training that fits in
+// it: a fresh one costs the kernel's zeroing of every page (≈ 15 % of a fit).
 struct NodeBuffer {
   svm_node* data = nullptr;
+  std::size_t capacity = 0;  // nodes
   NodeBuffer() = default;
   NodeBuffer(const NodeBuffer&) = delete;
   NodeBuffer& operator=(const NodeBuffer&) = delete;
   ~NodeBuffer() { std::free(data); }
   void allocate(std::size_t count) {
+    if (count <= capacity) return;
+    std::free(data);
+    data = nullptr;
+    capacity = 0;
     constexpr std::size_t huge = std::size_t{2} << 20;
     const std::size_t bytes = (count * sizeof(svm_node) + huge - 1) / huge * huge;
     data = static_cast<svm_node*>(std::aligned_alloc(huge, bytes));
@@ -333,6 +340,7 @@ struct NodeBuffer {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
     madvise(data, bytes, MADV_HUGEPAGE);  // advice only: without THP it is ignored
 #endif
+    capacity = bytes / sizeof(svm_node);
   }
 };
 
@@ -378,7 +386,7 @@ void SvmClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const F
   const double gram_mb = 16.0 * (static_cast<double>(n) + 2) * n / (1024.0 * 1024.0);
   const bool precomputed = kernel_matrix_mb_ > 0 && gram_mb <= kernel_matrix_mb_;
   std::vector<svm_node> xs;
-  NodeBuffer gram;
+  thread_local NodeBuffer gram;
   std::vector<svm_node*> rows(n);
   std::vector<double> ys(n);
   if (precomputed) {
