@@ -439,10 +439,12 @@ void SvmClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const F
     binary_svc_probability(grouped, prm, weighted_c(first), weighted_c(1 - first), seed, probA, probB);
     prm.probability = 0;
     m = svm_train(&prob, &prm);
-  } else {
+  } else if (prm.probability) {
     std::lock_guard<std::mutex> lock(libsvm_mutex());
     std::srand(seed);
     m = svm_train(&prob, &prm);
+  } else {
+    m = svm_train(&prob, &prm);  // no rand() without probabilities: no lock
   }
   if (!m) throw Error("svm: libsvm failed to train");
   // Copy the model out of libsvm (its SVs point into `xs`, freed on return).
