@@ -132,7 +132,8 @@ class RecorderKillPoints(CliTest):
             delay = rnd.uniform(0.0, settle)  # drawn at every point, so the seeded kill times stay the same
             if finish_every and point % finish_every == finish_every - 1:
                 p.stdin.close()
-                self.assertEqual(p.wait(timeout=120), 0, f"point {point}: the recorder did not end cleanly")
+                rc = p.wait(timeout=120)
+                self.assertEqual(rc, 0, f"point {point}: the recorder did not end cleanly: {p.stderr.read()}")
             else:
                 time.sleep(delay)
                 p.send_signal(signal.SIGKILL)

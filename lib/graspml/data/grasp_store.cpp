@@ -90,6 +90,7 @@ struct GraspFileReader::Impl {
   int minor = 0;
   std::vector<SequenceInfo> seqs;
   std::size_t samples = 0;
+  bool uncommitted_tail = false;  // arrays longer than the committed counts (an append was cut)
   Handle time, joints;
   std::vector<Handle> tactile;
 
@@ -126,6 +127,7 @@ struct GraspFileReader::Impl {
     // Shapes of the per-sample arrays must agree with the hand spec.
     auto total_rows = h5::dims(time, path, "/samples/time");
     if (total_rows.size() != 1) throw DataError(path + ":/samples/time", "expected a 1-D array");
+    hsize_t max_rows = total_rows[0];
     auto jd = h5::dims(joints, path, "/samples/joints");
     if (jd.size() != 2 || jd[1] != hand.joints.size())
       throw DataError(path + ":/samples/joints", "expected shape [N, " + std::to_string(hand.joints.size()) + "]");
@@ -137,8 +139,10 @@ struct GraspFileReader::Impl {
                         "expected shape [N, " + std::to_string(hand.sensors[s].rows) + ", " +
                             std::to_string(hand.sensors[s].cols) + "] as the hand spec says");
       if (d[0] < total_rows[0]) total_rows[0] = d[0];
+      max_rows = std::max(max_rows, d[0]);
     }
     if (jd[0] < total_rows[0]) total_rows[0] = jd[0];
+    max_rows = std::max(max_rows, jd[0]);
 
     Handle d_off = open_dataset("/sequences/offset"), d_len = open_dataset("/sequences/length"),
            d_lab = open_dataset("/sequences/label"), d_pose = open_dataset("/sequences/pose"),
@@ -146,8 +150,10 @@ struct GraspFileReader::Impl {
     // sequence_count is only trusted up to the extent of every per-sequence
     // array: a foreign or damaged file must not make us allocate for a count
     // the file cannot hold.
+    hsize_t max_seq_rows = 0;
     auto check_extent = [&](hid_t d, const std::string& p) {
       const auto dd = h5::dims(d, path, p);
+      if (!dd.empty()) max_seq_rows = std::max(max_seq_rows, dd[0]);
       if (dd.empty() || dd[0] < n)
         throw DataError(path + ":" + p, "has " + std::to_string(dd.empty() ? 0 : dd[0]) + " rows, expected at least " +
                                             std::to_string(n) + " (the sequence_count attribute)");
@@ -213,6 +219,7 @@ struct GraspFileReader::Impl {
       throw DataError(path + ":/samples", "sequences need " + std::to_string(expect) + " samples, the file holds " +
                                               std::to_string(total_rows[0]) + " (truncated file?)");
     samples = static_cast<std::size_t>(expect);
+    uncommitted_tail = max_rows > static_cast<hsize_t>(expect) || max_seq_rows > n;
   }
 
   static nlohmann::json util_parse(const std::string& text, const std::string& where) {
@@ -293,6 +300,8 @@ GraspFileReader GraspFileReader::from_memory(std::vector<char> image, const std:
   r.impl_->load();
   return r;
 }
+
+bool GraspFileReader::has_uncommitted_tail() const { return impl_->uncommitted_tail; }
 
 GraspFileReader::~GraspFileReader() = default;
 GraspFileReader::GraspFileReader(GraspFileReader&&) noexcept = default;
@@ -403,20 +412,38 @@ struct H5GraspFile {
 
   /// Open an existing file for appending. Anything past the committed
   /// sequence count (left by an append that was killed) is cut off first.
-  void open_existing(std::unordered_set<std::string>* ids) {
+  void open_existing(std::unordered_set<std::string>* ids, const WriteOptions& opt) {
     h5::silence_errors();
+    bool rebuild = false;
     {
       GraspFileReader r(path);  // validates format, schema and consistency
       hand = r.hand();
       n_seq = r.sequence_count();
       n_samples = r.sample_count();
       for (const auto& s : r.sequences()) ids->insert(s.id);
+      rebuild = r.has_uncommitted_tail();
     }
+    // An append that was killed leaves arrays longer than the committed
+    // counts, with HDF5 metadata flushed in no fixed order. Shrinking those
+    // arrays in place (H5Dset_extent) on such a file failed now and then in
+    // the kill tests ("cannot resize dataset"); rewriting the committed
+    // sequences to a new file, renamed over the old one, needs only what the
+    // reader has just validated, and a kill during it leaves the old file.
+    if (rebuild) rebuild_committed(opt);
     hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     if (f < 0) throw IoError(display + ": cannot open for appending (read-only, or locked by another writer)");
     file = Handle(f);
     open_datasets();
     truncate_to_committed();
+  }
+
+  void rebuild_committed(const WriteOptions& opt) {
+    GraspFileReader r(path);
+    GraspFileWriter w(path, r.hand(), r.provenance(), opt);
+    const std::size_t block = 256;
+    for (std::size_t i = 0; i < r.sequence_count(); i += block)
+      for (const auto& g : r.read_sequences(i, std::min(block, r.sequence_count() - i))) w.append(g);
+    w.commit();
   }
 
   void open_datasets() {
@@ -691,7 +718,7 @@ GraspFileAppender::GraspFileAppender(const std::string& path, const HandSpec& ha
   }
   impl_->h5.path = path;
   impl_->h5.display = path;
-  impl_->h5.open_existing(&impl_->ids);
+  impl_->h5.open_existing(&impl_->ids, impl_->opt);
   std::string diff;
   if (!impl_->h5.hand.compatible_with(hand, &diff, true))
     throw DataError(path, "cannot append: the file is for hand '" + impl_->h5.hand.name + "', not '" + hand.name +

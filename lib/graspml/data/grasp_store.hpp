@@ -66,6 +66,9 @@ class GraspFileReader {
   std::size_t sequence_count() const;
   std::size_t sample_count() const;
   const std::vector<SequenceInfo>& sequences() const;
+  /// Some array is longer than the committed counts say: an append was cut
+  /// before it committed (readers ignore the tail; an appender rewrites the file).
+  bool has_uncommitted_tail() const;
 
   /// Sequence i with all its samples.
   GraspSequence read_sequence(std::size_t i) const;
