@@ -201,8 +201,17 @@ std::size_t walk_structure(const std::string& path, const std::string_view* imag
   st.numeric_budget = numeric_budget;
   std::set<haddr_t> seen;
   // The root's attributes through the file handle too, in case the root
-  // group cannot be opened as an object.
+  // group cannot be opened as an object; and by name the ones grasp-ml's
+  // readers open by name, since a corrupt attribute index can hide an
+  // attribute from the by-index walk that a lookup by name still reaches
+  // (a fuzz finding: the walk passed, the reader then looped in H5HG_read).
   read_attributes(f, 64);
+  for (const char* name : {"format", "format_version", "schema_major", "schema_minor", "sequence_count", "hand_spec",
+                           "provenance", "spec"}) {
+    if (H5Aexists(f, name) <= 0) continue;
+    Handle a(H5Aopen(f, name, H5P_DEFAULT));
+    if (a.valid()) read_attribute(a);
+  }
   walk_object(f, "/", 0, seen, st);
   return st.objects;
 }

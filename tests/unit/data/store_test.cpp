@@ -221,11 +221,15 @@ TEST(HdfPreflight, CrashInsideLibhdf5IsAFormatErrorNamingTheFile) {
 
 TEST(HdfPreflight, EndlessLoopInsideLibhdf5TimesOut) {
   // libhdf5 loops forever in H5C_protect on this file's global heap.
+  // In the second, a corrupt attribute index hides 'format' from a walk by
+  // index; only the lookup by name reaches the loop.
   setenv("GRASPML_HDF5_PREFLIGHT_TIMEOUT", "1", 1);
-  const std::string f = corrupt("features-loop-in-H5C_protect.h5");
-  const std::string msg = error_of([&] { GraspFileReader r(f); });
+  for (const char* name : {"features-loop-in-H5C_protect.h5", "features-loop-attribute-by-name.h5"}) {
+    const std::string f = corrupt(name);
+    const std::string msg = error_of([&] { GraspFileReader r(f); });
+    EXPECT_NE(msg.find("did not finish parsing its structure within 1 s"), std::string::npos) << name << ": " << msg;
+  }
   unsetenv("GRASPML_HDF5_PREFLIGHT_TIMEOUT");
-  EXPECT_NE(msg.find("did not finish parsing its structure within 1 s"), std::string::npos) << msg;
 }
 
 TEST(HdfPreflight, WalkReadsEveryObjectOfAValidFile) {
