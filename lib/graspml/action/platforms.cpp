@@ -221,6 +221,26 @@ std::unique_ptr<PrimitiveController> HandArmFactory::arm_controller(const ArmReq
   return std::make_unique<CartesianPathController>("hold", std::vector<Vec3>{}, speed, spec_.position_tolerance, 0);
 }
 
+PlatformSpec::GraspChoice PlatformSpec::choose_grasp(const HandRequest& r, const std::string& platform,
+                                                    TranslationReport& rep) const {
+  GraspChoice g{r.hand_shape, {}};
+  if (!grasp_shapes.count(g.shape)) {
+    rep.fallback(r.state, "hand_shape '" + g.shape + "' not available on " + platform + ": default grasp '" +
+                              default_grasp + "'");
+    g.shape = default_grasp;
+  }
+  bool capped = false;
+  for (double share : grasp_shapes.at(g.shape)) {
+    double f = share * r.grip_force;
+    if (f > max_finger_force) f = max_finger_force, capped = true;
+    g.finger_forces.push_back(f);
+  }
+  if (capped)
+    rep.fallback(r.state, "grip force " + std::to_string(r.grip_force) + " N exceeds the finger force limit " +
+                              std::to_string(max_finger_force) + " N: capped");
+  return g;
+}
+
 std::unique_ptr<PrimitiveController> HandArmFactory::hand_controller(const HandRequest& r, TranslationReport& rep) {
   const std::size_t nd = static_cast<std::size_t>(spec_.hand_dofs);
   switch (r.mode) {
@@ -241,25 +261,10 @@ std::unique_ptr<PrimitiveController> HandArmFactory::hand_controller(const HandR
     }
     case HandMode::Grasp:
     case HandMode::Hold: {
-      std::string shape = r.hand_shape;
-      if (!spec_.grasp_shapes.count(shape)) {
-        rep.fallback(r.state, "hand_shape '" + shape + "' not available on " + name_ + ": default grasp '" +
-                                  spec_.default_grasp + "'");
-        shape = spec_.default_grasp;
-      }
-      std::vector<double> targets;
-      bool capped = false;
-      for (double share : spec_.grasp_shapes.at(shape)) {
-        double f = share * r.grip_force;
-        if (f > spec_.max_finger_force) f = spec_.max_finger_force, capped = true;
-        targets.push_back(f);
-      }
-      if (capped)
-        rep.fallback(r.state, "grip force " + std::to_string(r.grip_force) + " N exceeds the finger force limit " +
-                                  std::to_string(spec_.max_finger_force) + " N: capped");
+      auto g = spec_.choose_grasp(r, name_, rep);
       const bool hold = r.mode == HandMode::Hold;
-      return std::make_unique<ForceGraspController>(spec_, hold ? "hold_grasp_force" : "tactile_force_grasp", shape,
-                                                    targets, hold);
+      return std::make_unique<ForceGraspController>(spec_, hold ? "hold_grasp_force" : "tactile_force_grasp", g.shape,
+                                                    g.finger_forces, hold);
     }
   }
   throw DataError("", "unknown hand mode");

@@ -43,6 +43,16 @@ struct PlatformSpec {
   /// From the platform's section of platforms.json (`where` for messages).
   static PlatformSpec from_json(const std::string& name, const nlohmann::json& j, const std::string& where);
   std::size_t fingers() const { return finger_dof.size(); }
+
+  /// The grasp a Grasp/Hold request becomes on this platform, shared by every
+  /// factory: the requested hand shape or, lacking it, the default grasp, and
+  /// each finger's share of the grip force capped at max_finger_force; both
+  /// fall-backs go to the report under `platform`.
+  struct GraspChoice {
+    std::string shape;
+    std::vector<double> finger_forces;
+  };
+  GraspChoice choose_grasp(const HandRequest& r, const std::string& platform, TranslationReport& rep) const;
 };
 
 /// The factory of one platform (3.3 TRANSLATOR: "each platform is represented

@@ -446,25 +446,10 @@ std::unique_ptr<PrimitiveController> SimFactory::hand_controller(const HandReque
     }
     case HandMode::Grasp:
     case HandMode::Hold: {
-      std::string shape = r.hand_shape;
-      if (!spec_.grasp_shapes.count(shape)) {
-        rep.fallback(r.state, "hand_shape '" + shape + "' not available on " + name_ + ": default grasp '" +
-                                  spec_.default_grasp + "'");
-        shape = spec_.default_grasp;
-      }
-      std::vector<double> forces;
-      bool capped = false;
-      for (double share : spec_.grasp_shapes.at(shape)) {
-        double f = share * r.grip_force;
-        if (f > spec_.max_finger_force) f = spec_.max_finger_force, capped = true;
-        forces.push_back(f);
-      }
-      if (capped)
-        rep.fallback(r.state, "grip force " + std::to_string(r.grip_force) + " N exceeds the finger force limit " +
-                                  std::to_string(spec_.max_finger_force) + " N: capped");
+      auto g = spec_.choose_grasp(r, name_, rep);
       const bool hold = r.mode == HandMode::Hold;
-      return std::make_unique<SimGraspController>(spec_, sim_, hold ? "hold_grasp_force" : "guarded_close", shape,
-                                                  forces, hold, stability_);
+      return std::make_unique<SimGraspController>(spec_, sim_, hold ? "hold_grasp_force" : "guarded_close", g.shape,
+                                                  g.finger_forces, hold, stability_);
     }
   }
   throw DataError("", "unknown hand mode");
