@@ -410,9 +410,11 @@ struct H5GraspFile {
     open_datasets();
   }
 
-  /// Open an existing file for appending. Anything past the committed
-  /// sequence count (left by an append that was killed) is cut off first.
-  void open_existing(std::unordered_set<std::string>* ids, const WriteOptions& opt) {
+  /// Validate an existing file before appending to it, and take its hand,
+  /// counts and ids. A file with arrays longer than its committed counts (left
+  /// by a killed append of grasp-ml before 0.4, which appended in place) is
+  /// first rewritten from its committed sequences, renamed over the old one.
+  void inspect_existing(std::unordered_set<std::string>* ids, const WriteOptions& opt) {
     h5::silence_errors();
     bool rebuild = false;
     {
@@ -423,16 +425,22 @@ struct H5GraspFile {
       for (const auto& s : r.sequences()) ids->insert(s.id);
       rebuild = r.has_uncommitted_tail();
     }
-    // An append that was killed leaves arrays longer than the committed
-    // counts, with HDF5 metadata flushed in no fixed order. Shrinking those
-    // arrays in place (H5Dset_extent) on such a file failed now and then in
-    // the kill tests ("cannot resize dataset"); rewriting the committed
-    // sequences to a new file, renamed over the old one, needs only what the
-    // reader has just validated, and a kill during it leaves the old file.
     if (rebuild) rebuild_committed(opt);
-    hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    if (f < 0) throw IoError(display + ": cannot open for appending (read-only, or locked by another writer)");
+  }
+
+  /// Open `path` for writing. HDF5's own file lock is off: the appender holds
+  /// util::FileLock on both of its files, which HDF5's lock from a second
+  /// descriptor in this process would collide with.
+  void open_for_append(std::uint64_t sequences, std::uint64_t samples) {
+    h5::silence_errors();
+    Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+    H5Pset_file_locking(fapl, 0, 1);
+    hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl);
+    if (f < 0) throw IoError(display + ": cannot open " + path + " for appending");
     file = Handle(f);
+    broken = false;
+    n_seq = sequences;
+    n_samples = samples;
     open_datasets();
     truncate_to_committed();
   }
@@ -496,44 +504,6 @@ struct H5GraspFile {
       broken = true;
       throw;
     }
-  }
-
-  /// Make the physical file at least `bytes` longer than HDF5's end of
-  /// allocation before an append. HDF5 may write its superblock with the new
-  /// end-of-file address before the data that fills the file up to it; a
-  /// process killed in between would leave a file shorter than its superblock
-  /// says, which no HDF5 reader opens. With the file already long enough
-  /// (sparse zeros), every intermediate state stays openable.
-  void reserve_space(std::uint64_t bytes) {
-    haddr_t eoa = 0;
-    void* handle = nullptr;
-    if (H5Fget_eoa(file, &eoa) < 0 || H5Fget_vfd_handle(file, H5P_DEFAULT, &handle) < 0 || !handle)
-      throw IoError(display + ": cannot query the HDF5 file size");
-    const int fd = *static_cast<int*>(handle);
-    struct stat st {};
-    if (::fstat(fd, &st) != 0) throw IoError(display + ": cannot stat file");
-    const auto want = static_cast<off_t>(eoa + bytes);
-    if (st.st_size < want && ::ftruncate(fd, want) != 0)
-      throw IoError(display + ": cannot reserve file space for the append (disk full or file size limit?)");
-  }
-
-  /// Upper bound of the bytes one append of `block` can allocate: its data
-  /// uncompressed, one rewritten chunk per array, and metadata slack.
-  std::uint64_t append_bound(const std::vector<const GraspSequence*>& block, const WriteOptions& opt) const {
-    std::uint64_t ns = 0, meta = 0;
-    for (auto* g : block) {
-      ns += g->length();
-      meta += 128 + g->id.size() + g->object.size() + g->object_class.size() + g->strategy.size() +
-              g->session.size() + (g->extra.is_null() ? 2 : g->extra.dump().size());
-    }
-    std::uint64_t row = 8 + 4 * hand.joints.size(), chunks = 2 * std::max<std::uint64_t>(opt.chunk_bytes, 16 * 8);
-    for (const auto& s : hand.sensors) {
-      const std::uint64_t r = 4 * static_cast<std::uint64_t>(s.taxel_count());
-      row += r;
-      chunks += std::max<std::uint64_t>(opt.chunk_bytes, 16 * r);
-    }
-    chunks += 16 * 8 * kSequenceChunk * 7;
-    return (ns * row + meta) * 11 / 10 + chunks + (1u << 20);
   }
 
   void append_block_unchecked(const std::vector<const GraspSequence*>& block) {
@@ -698,31 +668,86 @@ void GraspFileWriter::commit() {
 
 // ---------------------------------------------------------------- appender
 
+// An append never writes to the file under its own name. HDF5 1.10 writes its
+// metadata cache in no fixed order, so a process killed during an in-place
+// append could leave committed sequences pointing at chunks past the end of
+// the file the superblock records (seen in CI: "cannot read data" on
+// /samples/time after a SIGKILL). Instead the appender keeps a staging copy
+// `.<name>.append` beside the file, in step with it between appends: a
+// sequence is written to the copy, which is closed and fsynced and then
+// exchanged with the file (one atomic rename); the previous file, now under the
+// staging name, receives the same sequence and becomes the next copy. A kill
+// at any moment leaves the file either as it was or with the new sequence,
+// every byte of it written by a completed HDF5 close (docs/data-format.md).
 struct GraspFileAppender::Impl {
-  H5GraspFile h5;
+  H5GraspFile h5;     // the staging copy, open between appends
+  std::string path;   // the file people name
+  std::string stage;  // the staging copy's name
   WriteOptions opt;
   std::unordered_set<std::string> ids;
+  util::FileLock lock_file, lock_stage;  // the two files, whichever name each has
+  bool broken = false;
+
+  void fail(const std::string& why) {
+    broken = true;
+    h5.abandon();
+    throw IoError(path + ": " + why);
+  }
 };
+
+namespace {
+std::string staging_path(const std::string& path) {
+  fs::path p(path);
+  return (p.parent_path() / ("." + p.filename().string() + ".append")).string();
+}
+}  // namespace
 
 GraspFileAppender::GraspFileAppender(const std::string& path, const HandSpec& hand, const Provenance& prov,
                                      const WriteOptions& opt)
     : impl_(std::make_unique<Impl>()) {
   if (path == "-") throw UsageError("appending needs a file, not stdout");
   hand.validate(path);
-  impl_->opt = opt;
+  Impl& m = *impl_;
+  m.opt = opt;
+  m.path = path;
+  m.stage = staging_path(path);
   std::error_code ec;
   if (!fs::exists(path, ec)) {
-    // Create the empty file atomically, then append to it in place.
+    // Create the empty file atomically, then append to it.
     GraspFileWriter w(path, hand, prov, opt);
     w.commit();
   }
-  impl_->h5.path = path;
-  impl_->h5.display = path;
-  impl_->h5.open_existing(&impl_->ids, impl_->opt);
+  const char* holder = "another record or ingest --append, or a program reading it";
+  // Fail with "in use" rather than as an unreadable file when another program
+  // has it; the lock is taken for good after the reader below has closed it
+  // (HDF5's shared lock from the reader would collide with ours).
+  { util::FileLock probe(path, holder); }
+  m.h5.path = path;
+  m.h5.display = path;
+  m.h5.inspect_existing(&m.ids, opt);
   std::string diff;
-  if (!impl_->h5.hand.compatible_with(hand, &diff, true))
-    throw DataError(path, "cannot append: the file is for hand '" + impl_->h5.hand.name + "', not '" + hand.name +
-                              "' (" + diff + ")");
+  if (!m.h5.hand.compatible_with(hand, &diff, true))
+    throw DataError(path, "cannot append: the file is for hand '" + m.h5.hand.name + "', not '" + hand.name + "' (" +
+                              diff + ")");
+  m.lock_file = util::FileLock(path, holder);
+  // A staging copy left by a killed appender is stale: start from the file.
+  fs::remove(m.stage, ec);
+  try {
+    fs::copy_file(path, m.stage, fs::copy_options::overwrite_existing);
+  } catch (const fs::filesystem_error& e) {
+    fs::remove(m.stage, ec);
+    throw IoError(path + ": cannot make the staging copy " + m.stage + " for appending (disk full?): " +
+                  e.code().message());
+  }
+  m.lock_stage = util::FileLock(m.stage, holder);
+  m.h5.path = m.stage;
+  try {
+    m.h5.open_for_append(m.h5.n_seq, m.h5.n_samples);
+  } catch (...) {
+    m.h5.abandon();
+    fs::remove(m.stage, ec);
+    throw;
+  }
 }
 
 GraspFileAppender::~GraspFileAppender() {
@@ -733,23 +758,63 @@ GraspFileAppender::~GraspFileAppender() {
 }
 
 void GraspFileAppender::append(const GraspSequence& seq) {
-  if (!impl_->h5.file.valid()) throw Error("append after close");
-  seq.validate(impl_->h5.hand, impl_->h5.display + " (sequence '" + seq.id + "')");
-  if (impl_->ids.count(seq.id)) throw DataError(impl_->h5.display, "duplicate sequence id '" + seq.id + "'");
-  impl_->h5.reserve_space(impl_->h5.append_bound({&seq}, impl_->opt));
-  impl_->h5.append_block({&seq});
-  impl_->h5.flush(impl_->opt.fsync_each_append);  // the sequence, durable but not yet counted
-  impl_->h5.commit_count();
-  impl_->h5.flush(impl_->opt.fsync_each_append);  // now it is committed
-  impl_->ids.insert(seq.id);
+  Impl& m = *impl_;
+  if (m.broken) throw IoError(m.path + ": an earlier append failed; restart to append more (the file is intact)");
+  if (!m.h5.file.valid()) throw Error("append after close");
+  seq.validate(m.h5.hand, m.path + " (sequence '" + seq.id + "')");
+  if (m.ids.count(seq.id)) throw DataError(m.path, "duplicate sequence id '" + seq.id + "'");
+  const std::uint64_t seq0 = m.h5.n_seq, samples0 = m.h5.n_samples;
+  // 1. The staging copy gets the sequence and is closed (HDF5 writes all it
+  //    will ever write) and made durable.
+  try {
+    m.h5.append_block({&seq});
+    m.h5.commit_count();
+    m.h5.close();
+  } catch (const Error& e) {
+    m.fail(std::string("append failed, the file is unchanged: ") + e.what());
+  }
+  if (m.opt.fsync_each_append) util::fsync_path(m.stage);
+  // 2. The commit: the copy becomes the file in one rename.
+  try {
+    util::exchange_files(m.stage, m.path);
+  } catch (const Error& e) {
+    m.broken = true;
+    throw;
+  }
+  if (m.opt.fsync_each_append) util::fsync_parent(m.path);
+  m.ids.insert(seq.id);
+  // 3. The previous file, now the staging copy, catches up.
+  try {
+    m.h5.open_for_append(seq0, samples0);
+    m.h5.append_block({&seq});
+    m.h5.commit_count();
+  } catch (const Error& e) {
+    m.fail(std::string("sequence '") + seq.id + "' is appended, but updating the staging copy " + m.stage +
+           " failed, so no more can be: " + e.what());
+  }
 }
 
 std::size_t GraspFileAppender::sequence_count() const { return impl_->h5.n_seq; }
 
 void GraspFileAppender::close() {
-  if (!impl_ || !impl_->h5.file.valid()) return;
-  impl_->h5.flush(impl_->opt.fsync_each_append);
-  impl_->h5.close();
+  if (!impl_) return;
+  Impl& m = *impl_;
+  if (m.stage.empty()) return;
+  // The staging copy is only ever a copy: close it (abandoned if broken) and
+  // remove it; the file itself has been complete since the last commit.
+  std::error_code ec;
+  if (m.broken) {
+    m.h5.abandon();
+  } else if (m.h5.file.valid()) {
+    try {
+      m.h5.close();
+    } catch (const Error&) {
+    }
+  }
+  fs::remove(m.stage, ec);
+  m.stage.clear();
+  m.lock_stage = util::FileLock();
+  m.lock_file = util::FileLock();
 }
 
 // ---------------------------------------------------------------- whole files

@@ -1,6 +1,8 @@
 #include "graspml/util/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <stdio.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -62,6 +64,55 @@ void fsync_path(const std::string& path) {
   if (fd < 0) return;
   ::fsync(fd);
   ::close(fd);
+}
+
+void fsync_parent(const std::string& path) {
+  fs::path p(path);
+  fsync_path(p.has_parent_path() ? p.parent_path().string() : ".");
+}
+
+void exchange_files(const std::string& a, const std::string& b) {
+  if (::renameat2(AT_FDCWD, a.c_str(), AT_FDCWD, b.c_str(), RENAME_EXCHANGE) == 0) return;
+  if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP && errno != EOPNOTSUPP)
+    throw IoError(b + ": cannot replace it by " + a + ": " + std::strerror(errno));
+  const std::string keep = a + ".old";
+  std::error_code ec;
+  fs::remove(keep, ec);
+  if (::link(b.c_str(), keep.c_str()) != 0)
+    throw IoError(b + ": cannot keep a second name for it while replacing it (" + std::strerror(errno) + ")");
+  if (std::rename(a.c_str(), b.c_str()) != 0) {
+    const int err = errno;
+    fs::remove(keep, ec);
+    throw IoError(b + ": cannot replace it by " + a + ": " + std::strerror(err));
+  }
+  if (std::rename(keep.c_str(), a.c_str()) != 0)
+    throw IoError(a + ": cannot rename " + keep + " to it: " + std::strerror(errno));
+}
+
+FileLock::FileLock(const std::string& path, const std::string& what_holds_it) {
+  fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd_ < 0) throw IoError(path + ": cannot open to lock it: " + std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) == 0) return;
+  const int err = errno;
+  if (err == ENOSYS || err == ENOLCK || err == ENOTSUP) return;  // no flock here: go on unlocked
+  ::close(fd_);
+  fd_ = -1;
+  if (err == EWOULDBLOCK)
+    throw IoError(path + ": in use by another program (" + what_holds_it + ")");
+  throw IoError(path + ": cannot lock: " + std::strerror(err));
+}
+
+FileLock::~FileLock() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+FileLock& FileLock::operator=(FileLock&& o) noexcept {
+  if (this != &o) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = o.fd_;
+    o.fd_ = -1;
+  }
+  return *this;
 }
 
 void AtomicOutput::commit() {

@@ -132,6 +132,46 @@ TEST(GraspStore, AppenderAddsDurablyAndTruncatesUncommittedTail) {
   EXPECT_THROW(GraspFileAppender(tmp / "c.h5", other, Provenance::now("t")), DataError);
 }
 
+TEST(GraspStore, AppenderCommitsByRenamingAStagingCopy) {
+  TempDir tmp;
+  HandSpec h = small_hand();
+  util::Rng rng(11);
+  const std::string file = tmp / "c.h5", stage = tmp / ".c.h5.append";
+  {
+    std::ofstream f(stage);  // left by a killed appender: never trusted
+    f << "half-written staging copy";
+  }
+  std::vector<GraspSequence> seqs;
+  {
+    GraspFileAppender a(file, h, Provenance::now("t"));
+    EXPECT_TRUE(fs::exists(stage));
+    for (int i = 0; i < 4; ++i) {
+      seqs.push_back(make_seq(h, "s" + std::to_string(i), 3 + i, rng));
+      a.append(seqs.back());
+      // After every append the file under its name is a complete file with
+      // every sequence so far (read from a byte copy: the appender holds a lock).
+      fs::copy_file(file, tmp / "snap.h5", fs::copy_options::overwrite_existing);
+      Dataset snap = read_dataset(tmp / "snap.h5");
+      ASSERT_EQ(snap.sequences.size(), seqs.size());
+      EXPECT_TRUE(snap.sequences.back() == seqs.back());
+    }
+    // A second writer is refused, naming the file; the first goes on.
+    try {
+      GraspFileAppender b(file, h, Provenance::now("t"));
+      ADD_FAILURE() << "a second appender opened the file";
+    } catch (const IoError& e) {
+      EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("in use"), std::string::npos) << e.what();
+    }
+    seqs.push_back(make_seq(h, "s4", 2, rng));
+    a.append(seqs.back());
+  }
+  EXPECT_FALSE(fs::exists(stage));
+  Dataset back = read_dataset(file);
+  ASSERT_EQ(back.sequences.size(), seqs.size());
+  for (std::size_t i = 0; i < seqs.size(); ++i) EXPECT_TRUE(back.sequences[i] == seqs[i]);
+}
+
 TEST(GraspStore, RefusesOtherFormatsAndSchemas) {
   TempDir tmp;
   {
