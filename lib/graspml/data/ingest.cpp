@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "graspml/data/csv.hpp"
+#include "graspml/data/json_sample.hpp"
 #include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
 #include "graspml/util/strings.hpp"
@@ -326,95 +327,22 @@ void ingest_csv(const std::string& path, std::istream& in, const HandSpec& hand,
 
 /// Append one sample given as {"time"|"t", "tactile": {sensor: [...]}, "joints": [...]|{...}}.
 void push_json_sample(GraspSequence& g, const json& s, const HandSpec& hand, const std::string& where) {
-  if (!s.is_object()) throw DataError(where, "a sample must be a JSON object");
-  const json* tj = s.contains("time") ? &s["time"] : s.contains("t") ? &s["t"] : nullptr;
-  if (!tj) throw DataError(where, "sample has no 'time'");
-  if (!tj->is_number()) throw DataError(where, "'time' must be a number");
-  double t = tj->get<double>();
-  if (!std::isfinite(t)) throw DataError(where, "'time' is not finite");
+  std::size_t taxels = 0;
+  for (const auto& spec : hand.sensors) taxels += static_cast<std::size_t>(spec.taxel_count());
+  std::vector<float> tac(taxels), joints(hand.joints.size());
+  const double t = parse_json_sample(s, hand, where, tac.data(), joints.data());
   if (!g.time.empty() && t < g.time.back())
     throw DataError(where, "timestamp " + std::to_string(t) + " goes backwards in sequence '" + g.id + "' (previous " +
                                std::to_string(g.time.back()) + ")");
-  if (!s.contains("tactile") || !s["tactile"].is_object())
-    throw DataError(where, "sample has no 'tactile' object {sensor: values}");
-  const json& tac = s["tactile"];
-  for (auto it = tac.begin(); it != tac.end(); ++it)
-    if (!hand.sensor_index(it.key()))
-      throw DataError(where, "unknown sensor '" + it.key() + "' (hand '" + hand.name + "' has: " +
-                                 join(hand.sensor_names()) + ")");
   g.time.push_back(t);
+  std::size_t base = 0;
   for (std::size_t si = 0; si < hand.sensors.size(); ++si) {
-    const auto& spec = hand.sensors[si];
-    if (!tac.contains(spec.name)) throw DataError(where, "sample has no reading for sensor '" + spec.name + "'");
-    const json& v = tac[spec.name];
-    std::vector<double> flat;
-    if (!v.is_array()) throw DataError(where, "sensor '" + spec.name + "': expected an array of numbers");
-    bool nested = !v.empty() && v[0].is_array();
-    if (nested) {
-      if (!spec.layout.empty()) throw DataError(where, "sensor '" + spec.name + "' has an electrode layout: give a flat array");
-      if (v.size() != static_cast<std::size_t>(spec.rows))
-        throw DataError(where, "sensor '" + spec.name + "': " + std::to_string(v.size()) + " rows, expected " +
-                                   std::to_string(spec.rows));
-      for (const auto& row : v) {
-        if (!row.is_array() || row.size() != static_cast<std::size_t>(spec.cols))
-          throw DataError(where, "sensor '" + spec.name + "': each row must have " + std::to_string(spec.cols) + " values");
-        for (const auto& x : row) {
-          if (!x.is_number()) throw DataError(where, "sensor '" + spec.name + "': taxel is not a number");
-          flat.push_back(x.get<double>());
-        }
-      }
-    } else {
-      if (v.size() != static_cast<std::size_t>(spec.reading_count()))
-        throw DataError(where, "sensor '" + spec.name + "': " + std::to_string(v.size()) + " taxel values, expected " +
-                                   std::to_string(spec.reading_count()) +
-                                   (spec.layout.empty() ? " (" + std::to_string(spec.rows) + "x" + std::to_string(spec.cols) + ")"
-                                                        : " electrodes"));
-      for (const auto& x : v) {
-        if (!x.is_number()) throw DataError(where, "sensor '" + spec.name + "': taxel is not a number");
-        flat.push_back(x.get<double>());
-      }
-    }
-    const std::size_t base = g.tactile[si].size();
-    g.tactile[si].resize(base + static_cast<std::size_t>(spec.taxel_count()), 0.0f);
-    for (std::size_t k = 0; k < flat.size(); ++k) {
-      if (!std::isfinite(flat[k]))
-        throw DataError(where, "sensor '" + spec.name + "' taxel " + std::to_string(k) + " is not finite");
-      const std::size_t cell = spec.layout.empty() ? k
-                                                   : static_cast<std::size_t>(spec.layout[k].first * spec.cols + spec.layout[k].second);
-      g.tactile[si][base + cell] = static_cast<float>(flat[k]);
-    }
+    const auto n = static_cast<std::size_t>(hand.sensors[si].taxel_count());
+    g.tactile[si].insert(g.tactile[si].end(), tac.begin() + static_cast<std::ptrdiff_t>(base),
+                         tac.begin() + static_cast<std::ptrdiff_t>(base + n));
+    base += n;
   }
-  const std::size_t J = hand.joints.size();
-  if (!s.contains("joints")) {
-    if (J > 0) throw DataError(where, "sample has no 'joints'");
-    return;
-  }
-  const json& jv = s["joints"];
-  std::vector<float> vals(J);
-  if (jv.is_array()) {
-    if (jv.size() != J)
-      throw DataError(where, std::to_string(jv.size()) + " joint values, expected " + std::to_string(J) + " (" +
-                                 join(hand.joint_names()) + ")");
-    for (std::size_t j = 0; j < J; ++j) {
-      if (!jv[j].is_number() || !std::isfinite(jv[j].get<double>()))
-        throw DataError(where, "joint '" + hand.joints[j].name + "' is not a finite number");
-      vals[j] = jv[j].get<float>();
-    }
-  } else if (jv.is_object()) {
-    for (auto it = jv.begin(); it != jv.end(); ++it)
-      if (!hand.joint_index(it.key()))
-        throw DataError(where, "unknown joint '" + it.key() + "' (hand '" + hand.name + "' has: " + join(hand.joint_names()) + ")");
-    for (std::size_t j = 0; j < J; ++j) {
-      const auto& n = hand.joints[j].name;
-      if (!jv.contains(n)) throw DataError(where, "no value for joint '" + n + "'");
-      if (!jv[n].is_number() || !std::isfinite(jv[n].get<double>()))
-        throw DataError(where, "joint '" + n + "' is not a finite number");
-      vals[j] = jv[n].get<float>();
-    }
-  } else {
-    throw DataError(where, "'joints' must be an array or an object {joint: value}");
-  }
-  g.joints.insert(g.joints.end(), vals.begin(), vals.end());
+  g.joints.insert(g.joints.end(), joints.begin(), joints.end());
 }
 
 void apply_json_metadata(GraspSequence& g, const json& j, const std::string& where, const std::string& default_session) {

@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "graspml/data/grasp_store.hpp"
+#include "graspml/data/json_sample.hpp"
 #include "graspml/util/error.hpp"
 
 namespace graspml::temporal {
@@ -243,93 +244,17 @@ void StreamProcessor::process_line(std::string_view line, std::size_t line_no) {
   }
 
   // A sample: validate everything into scratch buffers first, then commit.
-  const json* tj = j.contains("time") ? &j["time"] : j.contains("t") ? &j["t"] : nullptr;
-  if (!tj) throw DataError(where, "sample has no 'time'");
-  if (!tj->is_number()) throw DataError(where, "'time' must be a number");
-  const double time = tj->get<double>();
-  if (!std::isfinite(time)) throw DataError(where, "'time' is not finite");
+  const double time = data::parse_json_sample(j, hand_, where, scratch_.data(), scratch_joints_.data());
   const bool continues = open_ && (seq.empty() || seq == id_);
   if (continues && time < last_time_)
     throw DataError(where, "timestamp " + std::to_string(time) + " goes backwards in sequence '" + id_ + "' (previous " +
                                std::to_string(last_time_) + ")");
-  if (!j.contains("tactile") || !j["tactile"].is_object())
-    throw DataError(where, "sample has no 'tactile' object {sensor: values}");
-  const json& tac = j["tactile"];
-  for (auto it = tac.begin(); it != tac.end(); ++it)
-    if (!hand_.sensor_index(it.key()))
-      throw DataError(where, "unknown sensor '" + it.key() + "' (hand '" + hand_.name + "' has: " + join(hand_.sensor_names()) + ")");
-  std::size_t base = 0;
-  for (std::size_t si = 0; si < hand_.sensors.size(); ++si) {
-    const auto& spec = hand_.sensors[si];
-    const auto it = tac.find(spec.name);
-    if (it == tac.end()) throw DataError(where, "sample has no reading for sensor '" + spec.name + "'");
-    const json& v = *it;
-    if (!v.is_array()) throw DataError(where, "sensor '" + spec.name + "': expected an array of numbers");
-    float* dst = scratch_.data() + base;
-    std::fill_n(dst, spec.taxel_count(), 0.0f);
-    auto put = [&](std::size_t k, const json& x) {
-      if (!x.is_number()) throw DataError(where, "sensor '" + spec.name + "': taxel " + std::to_string(k) + " is not a number");
-      const double d = x.get<double>();
-      if (!std::isfinite(d)) throw DataError(where, "sensor '" + spec.name + "' taxel " + std::to_string(k) + " is not finite");
-      const std::size_t cell =
-          spec.layout.empty() ? k : static_cast<std::size_t>(spec.layout[k].first * spec.cols + spec.layout[k].second);
-      dst[cell] = static_cast<float>(d);
-    };
-    if (!v.empty() && v[0].is_array()) {
-      if (!spec.layout.empty()) throw DataError(where, "sensor '" + spec.name + "' has an electrode layout: give a flat array");
-      if (v.size() != static_cast<std::size_t>(spec.rows))
-        throw DataError(where, "sensor '" + spec.name + "': " + std::to_string(v.size()) + " rows, expected " + std::to_string(spec.rows));
-      std::size_t k = 0;
-      for (const auto& row : v) {
-        if (!row.is_array() || row.size() != static_cast<std::size_t>(spec.cols))
-          throw DataError(where, "sensor '" + spec.name + "': each row must have " + std::to_string(spec.cols) + " values");
-        for (const auto& x : row) put(k++, x);
-      }
-    } else {
-      if (v.size() != static_cast<std::size_t>(spec.reading_count()))
-        throw DataError(where, "sensor '" + spec.name + "': " + std::to_string(v.size()) + " taxel values, expected " +
-                                   std::to_string(spec.reading_count()) +
-                                   (spec.layout.empty() ? " (" + std::to_string(spec.rows) + "x" + std::to_string(spec.cols) + ")"
-                                                        : " electrodes"));
-      for (std::size_t k = 0; k < v.size(); ++k) put(k, v[k]);
-    }
-    base += static_cast<std::size_t>(spec.taxel_count());
-  }
-  const std::size_t J = hand_.joints.size();
-  if (!j.contains("joints")) {
-    if (J > 0) throw DataError(where, "sample has no 'joints'");
-  } else {
-    const json& jv = j["joints"];
-    if (jv.is_array()) {
-      if (jv.size() != J)
-        throw DataError(where, std::to_string(jv.size()) + " joint values, expected " + std::to_string(J) + " (" +
-                                   join(hand_.joint_names()) + ")");
-      for (std::size_t q = 0; q < J; ++q) {
-        if (!jv[q].is_number() || !std::isfinite(jv[q].get<double>()))
-          throw DataError(where, "joint '" + hand_.joints[q].name + "' is not a finite number");
-        scratch_joints_[q] = jv[q].get<float>();
-      }
-    } else if (jv.is_object()) {
-      for (auto it = jv.begin(); it != jv.end(); ++it)
-        if (!hand_.joint_index(it.key()))
-          throw DataError(where, "unknown joint '" + it.key() + "' (hand '" + hand_.name + "' has: " + join(hand_.joint_names()) + ")");
-      for (std::size_t q = 0; q < J; ++q) {
-        const auto& n = hand_.joints[q].name;
-        if (!jv.contains(n)) throw DataError(where, "no value for joint '" + n + "'");
-        if (!jv[n].is_number() || !std::isfinite(jv[n].get<double>()))
-          throw DataError(where, "joint '" + n + "' is not a finite number");
-        scratch_joints_[q] = jv[n].get<float>();
-      }
-    } else {
-      throw DataError(where, "'joints' must be an array or an object {joint: value}");
-    }
-  }
   // Valid: commit. A new sequence name ends the open grasp (contiguous rows, as ingest).
   if (!continues) begin_impl(seq.empty() ? "grasp-" + std::to_string(++implicit_) : seq, "next grasp begins");
   const double parse_us = us_since(start, Clock::now());
   cur_.time[0] = time;
   last_time_ = time;
-  base = 0;
+  std::size_t base = 0;
   for (std::size_t si = 0; si < hand_.sensors.size(); ++si) {
     std::copy_n(scratch_.begin() + base, cur_.tactile[si].size(), cur_.tactile[si].begin());
     base += cur_.tactile[si].size();
