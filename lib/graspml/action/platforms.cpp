@@ -1,6 +1,8 @@
 // The pjg and 3f platforms (thesis 3.4) and the kinematic world that runs them.
 #include "graspml/action/platforms.hpp"
 
+#include "graspml/action/conditions.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -127,20 +129,6 @@ class ForceGraspController : public PrimitiveController {
 
 // ------------------------------------------------------------ conditions
 
-double total(const SensorBus& b) { return b.scalar("tactile_total_force"); }
-
-/// A condition given by a rule over the sensors.
-class RuleCondition : public TransitionCondition {
- public:
-  RuleCondition(nlohmann::json desc, std::function<bool(const SensorBus&)> rule)
-      : desc_(std::move(desc)), rule_(std::move(rule)) {}
-  bool holds(const ConditionContext& ctx) const override { return rule_(ctx.sensors); }
-  nlohmann::json describe() const override { return desc_; }
-
- private:
-  nlohmann::json desc_;
-  std::function<bool(const SensorBus&)> rule_;
-};
 
 double num(const nlohmann::json& j, const char* key, double dflt, const std::string& where) {
   if (!j.contains(key)) return dflt;
@@ -274,42 +262,13 @@ std::unique_ptr<TransitionCondition> HandArmFactory::condition(const ConditionRe
   const auto s = spec_;
   const std::string sensors = name_.find("pjg") != std::string::npos ? "2 taxel pads" : "3 fingertip arrays";
   switch (r.kind) {
-    case ConditionKind::GraspStable: {
-      const double thr = s.stable_fraction * r.grip_force;
-      return std::make_unique<RuleCondition>(
-          nlohmann::json{{"condition", "grasp_stable"}, {"rule", "tactile total force >= threshold, every finger in contact"},
-                         {"sensors", sensors}, {"threshold", thr}},
-          [thr, s](const SensorBus& b) {
-            for (double f : b.get("finger_force").data)
-              if (f < s.contact_threshold) return false;
-            return total(b) >= thr;
-          });
-    }
-    case ConditionKind::GraspLost: {
-      const double thr = s.lost_fraction * r.grip_force;
-      return std::make_unique<RuleCondition>(
-          nlohmann::json{{"condition", "grasp_lost"}, {"rule", "tactile total force < threshold"}, {"sensors", sensors},
-                         {"threshold", thr}},
-          [thr](const SensorBus& b) { return total(b) < thr; });
-    }
+    case ConditionKind::GraspStable:
+      return tactile_condition(r.kind, s.stable_fraction * r.grip_force, s.contact_threshold, sensors);
+    case ConditionKind::GraspLost:
+      return tactile_condition(r.kind, s.lost_fraction * r.grip_force, s.contact_threshold, sensors);
     case ConditionKind::FingerContact:
-      return std::make_unique<RuleCondition>(
-          nlohmann::json{{"condition", "finger_contact"}, {"rule", "some finger force >= threshold"},
-                         {"threshold", s.contact_threshold}},
-          [s](const SensorBus& b) {
-            for (double f : b.get("finger_force").data)
-              if (f >= s.contact_threshold) return true;
-            return false;
-          });
     case ConditionKind::FingerContactLost:
-      return std::make_unique<RuleCondition>(
-          nlohmann::json{{"condition", "finger_contact_lost"}, {"rule", "every finger force < threshold"},
-                         {"threshold", s.contact_threshold}},
-          [s](const SensorBus& b) {
-            for (double f : b.get("finger_force").data)
-              if (f >= s.contact_threshold) return false;
-            return true;
-          });
+      return tactile_condition(r.kind, 0, s.contact_threshold, sensors);
     case ConditionKind::Collision:
       if (!s.wrist_force_sensor) {
         rep.fallback(r.transition, "collision: no wrist force sensor on " + name_ + ", the condition never holds");

@@ -2,6 +2,8 @@
 // conditions and the simulated world.
 #include "graspml/action/sim_platform.hpp"
 
+#include "graspml/action/conditions.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <deque>
@@ -217,18 +219,6 @@ class SimGraspController : public PrimitiveController {
 };
 
 // ------------------------------------------------------------ conditions
-
-class RuleCondition : public TransitionCondition {
- public:
-  RuleCondition(nlohmann::json desc, std::function<bool(const SensorBus&)> rule)
-      : desc_(std::move(desc)), rule_(std::move(rule)) {}
-  bool holds(const ConditionContext& ctx) const override { return rule_(ctx.sensors); }
-  nlohmann::json describe() const override { return desc_; }
-
- private:
-  nlohmann::json desc_;
-  std::function<bool(const SensorBus&)> rule_;
-};
 
 }  // namespace
 
@@ -458,11 +448,6 @@ std::unique_ptr<PrimitiveController> SimFactory::hand_controller(const HandReque
 std::unique_ptr<TransitionCondition> SimFactory::condition(const ConditionRequest& r, TranslationReport& rep) {
   const auto s = spec_;
   const std::string sensors = std::to_string(s.fingers()) + " taxel arrays (" + name_ + ")";
-  auto all_touch = [s](const SensorBus& b) {
-    for (double f : b.get("finger_force").data)
-      if (f < s.contact_threshold) return false;
-    return true;
-  };
   switch (r.kind) {
     case ConditionKind::GraspStable: {
       if (stability_) {
@@ -477,11 +462,7 @@ std::unique_ptr<TransitionCondition> SimFactory::condition(const ConditionReques
               return st->stable();
             });
       }
-      const double thr = s.stable_fraction * r.grip_force;
-      return std::make_unique<RuleCondition>(
-          nlohmann::json{{"condition", "grasp_stable"}, {"rule", "tactile total force >= threshold, every finger in contact"},
-                         {"sensors", sensors}, {"threshold", thr}},
-          [thr, all_touch](const SensorBus& b) { return all_touch(b) && b.scalar("tactile_total_force") >= thr; });
+      return tactile_condition(r.kind, s.stable_fraction * r.grip_force, s.contact_threshold, sensors);
     }
     case ConditionKind::GraspLost: {
       if (stability_ && !stability_->per_sample())
@@ -500,30 +481,11 @@ std::unique_ptr<TransitionCondition> SimFactory::condition(const ConditionReques
               return st->lost();
             });
       }
-      const double thr = s.lost_fraction * r.grip_force;
-      return std::make_unique<RuleCondition>(
-          nlohmann::json{{"condition", "grasp_lost"}, {"rule", "tactile total force < threshold"}, {"sensors", sensors},
-                         {"threshold", thr}},
-          [thr](const SensorBus& b) { return b.scalar("tactile_total_force") < thr; });
+      return tactile_condition(r.kind, s.lost_fraction * r.grip_force, s.contact_threshold, sensors);
     }
     case ConditionKind::FingerContact:
-      return std::make_unique<RuleCondition>(
-          nlohmann::json{{"condition", "finger_contact"}, {"rule", "some tactile array's force >= threshold"},
-                         {"threshold", s.contact_threshold}},
-          [s](const SensorBus& b) {
-            for (double f : b.get("finger_force").data)
-              if (f >= s.contact_threshold) return true;
-            return false;
-          });
     case ConditionKind::FingerContactLost:
-      return std::make_unique<RuleCondition>(
-          nlohmann::json{{"condition", "finger_contact_lost"}, {"rule", "every tactile array's force < threshold"},
-                         {"threshold", s.contact_threshold}},
-          [s](const SensorBus& b) {
-            for (double f : b.get("finger_force").data)
-              if (f >= s.contact_threshold) return false;
-            return true;
-          });
+      return tactile_condition(r.kind, 0, s.contact_threshold, sensors);
     case ConditionKind::Collision:
       if (s.wrist_force_sensor)
         return std::make_unique<RuleCondition>(
