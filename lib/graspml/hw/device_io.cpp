@@ -140,7 +140,8 @@ bool write_all(int fd, std::span<const std::uint8_t> bytes, double timeout_s) {
 
 void flush_input(int fd) { ::tcflush(fd, TCIFLUSH); }
 
-void parse_host_port(const std::string& text, std::string& host, int& port, const std::string& what) {
+void parse_host_port(const std::string& text, std::string& host, int& port, const std::string& what,
+                     bool allow_any_port) {
   auto colon = text.rfind(':');
   if (colon == std::string::npos || colon == 0 || colon + 1 == text.size())
     throw UsageError(what + " '" + text + "': expected HOST:PORT, e.g. 192.168.1.20:1000");
@@ -149,10 +150,38 @@ void parse_host_port(const std::string& text, std::string& host, int& port, cons
   try {
     std::size_t pos = 0;
     port = std::stoi(text.substr(colon + 1), &pos);
-    if (pos != text.size() - colon - 1 || port <= 0 || port > 65535) throw std::invalid_argument("port");
+    if (pos != text.size() - colon - 1 || port < (allow_any_port ? 0 : 1) || port > 65535)
+      throw std::invalid_argument("port");
   } catch (const std::exception&) {
-    throw UsageError(what + " '" + text + "': the port must be a number 1..65535");
+    throw UsageError(what + " '" + text + "': the port must be a number " + (allow_any_port ? "0" : "1") +
+                     "..65535");
   }
+}
+
+int tcp_listen(const std::string& host_port, const std::string& what, std::string& bound, int& bound_port) {
+  std::string host;
+  int port = 0;
+  parse_host_port(host_port, host, port, what, true);
+  if (host == "localhost") host = "127.0.0.1";
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<std::uint16_t>(port));
+  if (inet_pton(AF_INET, host.c_str(), &addr.sin_addr) != 1)
+    throw UsageError(what + " '" + host_port + "': the host must be an IPv4 address");
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) throw IoError(what + ": socket(): " + std::strerror(errno));
+  int one = 1;
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || ::listen(fd, 1) != 0) {
+    const std::string e = std::strerror(errno);
+    ::close(fd);
+    throw IoError(what + ": cannot listen on " + host_port + ": " + e);
+  }
+  socklen_t len = sizeof(addr);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  bound_port = ntohs(addr.sin_port);
+  bound = host + ":" + std::to_string(bound_port);
+  return fd;
 }
 
 }  // namespace graspml::hw

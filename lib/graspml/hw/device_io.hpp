@@ -25,7 +25,14 @@ ReadStatus read_some(int fd, std::span<std::uint8_t> buf, double timeout_s, std:
 bool write_all(int fd, std::span<const std::uint8_t> bytes, double timeout_s);
 /// Discard buffered input of a serial port.
 void flush_input(int fd);
-/// "host:port" -> (host, port); throws UsageError naming `what`.
-void parse_host_port(const std::string& text, std::string& host, int& port, const std::string& what);
+/// "host:port" -> (host, port); throws UsageError naming `what`. Port 0
+/// (the system picks one) only with `allow_any_port`, for listening.
+void parse_host_port(const std::string& text, std::string& host, int& port, const std::string& what,
+                     bool allow_any_port = false);
+/// Listen on IPv4 "HOST:PORT" ("localhost" is 127.0.0.1; port 0 lets the
+/// system pick a free one) for one connection. Returns the listening socket;
+/// `bound` receives "HOST:PORT" as bound, with the real port. UsageError
+/// naming `what` for a bad endpoint, IoError when the bind fails.
+int tcp_listen(const std::string& host_port, const std::string& what, std::string& bound, int& bound_port);
 
 }  // namespace graspml::hw

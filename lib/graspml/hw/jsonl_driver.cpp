@@ -1,5 +1,7 @@
 #include "graspml/hw/jsonl_driver.hpp"
 
+#include "graspml/hw/device_io.hpp"
+
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
@@ -27,37 +29,9 @@ JsonlDriver::JsonlDriver(JsonlOptions opt) : opt_(std::move(opt)) {
   }
   if (opt_.endpoint.rfind("tcp://", 0) != 0)
     throw UsageError("bridge endpoint '" + opt_.endpoint + "': expected jsonl:- or jsonl:tcp://HOST:PORT");
-  std::string hp = opt_.endpoint.substr(6);
-  auto colon = hp.rfind(':');
-  if (colon == std::string::npos) throw UsageError("bridge endpoint '" + opt_.endpoint + "': missing :PORT");
-  std::string host = hp.substr(0, colon);
-  int port = 0;
-  try {
-    std::size_t pos = 0;
-    port = std::stoi(hp.substr(colon + 1), &pos);
-    if (pos != hp.size() - colon - 1 || port < 0 || port > 65535) throw std::out_of_range("port");
-  } catch (const std::exception&) {
-    throw UsageError("bridge endpoint '" + opt_.endpoint + "': port must be 0..65535");
-  }
-  if (host == "localhost") host = "127.0.0.1";
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  if (inet_pton(AF_INET, host.c_str(), &addr.sin_addr) != 1)
-    throw UsageError("bridge endpoint '" + opt_.endpoint + "': host must be an IPv4 address");
-  listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (listen_fd_ < 0) throw IoError("bridge: socket(): " + std::string(std::strerror(errno)));
-  int one = 1;
-  setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-  if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || ::listen(listen_fd_, 1) != 0) {
-    std::string e = std::strerror(errno);
-    ::close(listen_fd_);
-    throw IoError("bridge: cannot listen on " + hp + ": " + e);
-  }
-  socklen_t len = sizeof(addr);
-  getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-  port_ = ntohs(addr.sin_port);
-  std::cerr << "record: listening on " << host << ":" << port_ << " for one JSON-Lines connection" << std::endl;
+  std::string bound;
+  listen_fd_ = tcp_listen(opt_.endpoint.substr(6), "bridge endpoint", bound, port_);
+  std::cerr << "record: listening on " << bound << " for one JSON-Lines connection" << std::endl;
   fd_ = -1;
 }
 

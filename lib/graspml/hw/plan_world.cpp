@@ -138,40 +138,9 @@ JsonlWorld::JsonlWorld(JsonlWorldOptions opt) : opt_(std::move(opt)) {
   if (opt_.endpoint.rfind("tcp://", 0) != 0)
     throw UsageError("world 'jsonl:" + opt_.endpoint + "': expected jsonl:- or jsonl:tcp://HOST:PORT");
   // As record's bridge: port 0 picks a free port (announced on stderr).
-  const std::string hp = opt_.endpoint.substr(6);
-  const auto colon = hp.rfind(':');
-  if (colon == std::string::npos || colon == 0)
-    throw UsageError("world 'jsonl:" + opt_.endpoint + "': expected tcp://HOST:PORT");
-  std::string host = hp.substr(0, colon);
-  int port = -1;
-  try {
-    std::size_t pos = 0;
-    port = std::stoi(hp.substr(colon + 1), &pos);
-    if (pos != hp.size() - colon - 1) port = -1;
-  } catch (const std::exception&) {
-    port = -1;
-  }
-  if (port < 0 || port > 65535) throw UsageError("world 'jsonl:" + opt_.endpoint + "': port must be 0..65535");
-  if (host == "localhost") host = "127.0.0.1";
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  if (inet_pton(AF_INET, host.c_str(), &addr.sin_addr) != 1)
-    throw UsageError("world 'jsonl:" + opt_.endpoint + "': host must be an IPv4 address");
-  listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (listen_fd_ < 0) throw IoError("world jsonl: socket(): " + std::string(std::strerror(errno)));
-  int one = 1;
-  setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-  if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || ::listen(listen_fd_, 1) != 0) {
-    const std::string e = std::strerror(errno);
-    ::close(listen_fd_);
-    listen_fd_ = -1;
-    throw IoError("world jsonl: cannot listen on " + opt_.endpoint.substr(6) + ": " + e);
-  }
-  socklen_t len = sizeof(addr);
-  getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-  port_ = ntohs(addr.sin_port);
-  std::cerr << "plan: listening on " << host << ":" << port_ << " for the robot (one JSON-Lines connection)" << std::endl;
+  std::string bound;
+  listen_fd_ = tcp_listen(opt_.endpoint.substr(6), "world 'jsonl:" + opt_.endpoint + "'", bound, port_);
+  std::cerr << "plan: listening on " << bound << " for the robot (one JSON-Lines connection)" << std::endl;
 }
 
 JsonlWorld::JsonlWorld(JsonlWorldOptions opt, int in_fd, int out_fd) : opt_(std::move(opt)), in_(in_fd), out_(out_fd) {
