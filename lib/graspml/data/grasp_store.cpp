@@ -681,8 +681,9 @@ void GraspFileWriter::commit() {
 // every byte of it written by a completed HDF5 close (docs/data-format.md).
 struct GraspFileAppender::Impl {
   H5GraspFile h5;     // the staging copy, open between appends
-  std::string path;   // the file people name
-  std::string stage;  // the staging copy's name
+  std::string path;     // the file (a symbolic link resolved)
+  std::string display;  // its name as given, for messages
+  std::string stage;    // the staging copy's name
   WriteOptions opt;
   std::unordered_set<std::string> ids;
   util::FileLock lock_file, lock_stage;  // the two files, whichever name each has
@@ -691,7 +692,7 @@ struct GraspFileAppender::Impl {
   void fail(const std::string& why) {
     broken = true;
     h5.abandon();
-    throw IoError(path + ": " + why);
+    throw IoError(display + ": " + why);
   }
 };
 
@@ -709,31 +710,35 @@ GraspFileAppender::GraspFileAppender(const std::string& path, const HandSpec& ha
   hand.validate(path);
   Impl& m = *impl_;
   m.opt = opt;
-  m.path = path;
-  m.stage = staging_path(path);
   std::error_code ec;
-  if (!fs::exists(path, ec)) {
+  // Through a symbolic link, append to the file it points to (the exchange
+  // would otherwise replace the link itself).
+  m.path = fs::is_symlink(path, ec) ? fs::canonical(path, ec).string() : path;
+  if (m.path.empty()) throw IoError(path + ": broken symbolic link");
+  m.stage = staging_path(m.path);
+  m.display = path;
+  if (!fs::exists(m.path, ec)) {
     // Create the empty file atomically, then append to it.
-    GraspFileWriter w(path, hand, prov, opt);
+    GraspFileWriter w(m.path, hand, prov, opt);
     w.commit();
   }
   const char* holder = "another record or ingest --append, or a program reading it";
   // Fail with "in use" rather than as an unreadable file when another program
   // has it; the lock is taken for good after the reader below has closed it
   // (HDF5's shared lock from the reader would collide with ours).
-  { util::FileLock probe(path, holder); }
-  m.h5.path = path;
+  { util::FileLock probe(m.path, holder); }
+  m.h5.path = m.path;
   m.h5.display = path;
   m.h5.inspect_existing(&m.ids, opt);
   std::string diff;
   if (!m.h5.hand.compatible_with(hand, &diff, true))
     throw DataError(path, "cannot append: the file is for hand '" + m.h5.hand.name + "', not '" + hand.name + "' (" +
                               diff + ")");
-  m.lock_file = util::FileLock(path, holder);
+  m.lock_file = util::FileLock(m.path, holder);
   // A staging copy left by a killed appender is stale: start from the file.
   fs::remove(m.stage, ec);
   try {
-    fs::copy_file(path, m.stage, fs::copy_options::overwrite_existing);
+    fs::copy_file(m.path, m.stage, fs::copy_options::overwrite_existing);
   } catch (const fs::filesystem_error& e) {
     fs::remove(m.stage, ec);
     throw IoError(path + ": cannot make the staging copy " + m.stage + " for appending (disk full?): " +
@@ -759,10 +764,10 @@ GraspFileAppender::~GraspFileAppender() {
 
 void GraspFileAppender::append(const GraspSequence& seq) {
   Impl& m = *impl_;
-  if (m.broken) throw IoError(m.path + ": an earlier append failed; restart to append more (the file is intact)");
+  if (m.broken) throw IoError(m.display + ": an earlier append failed; restart to append more (the file is intact)");
   if (!m.h5.file.valid()) throw Error("append after close");
-  seq.validate(m.h5.hand, m.path + " (sequence '" + seq.id + "')");
-  if (m.ids.count(seq.id)) throw DataError(m.path, "duplicate sequence id '" + seq.id + "'");
+  seq.validate(m.h5.hand, m.display + " (sequence '" + seq.id + "')");
+  if (m.ids.count(seq.id)) throw DataError(m.display, "duplicate sequence id '" + seq.id + "'");
   const std::uint64_t seq0 = m.h5.n_seq, samples0 = m.h5.n_samples;
   // 1. The staging copy gets the sequence and is closed (HDF5 writes all it
   //    will ever write) and made durable.

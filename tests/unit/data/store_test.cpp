@@ -167,6 +167,15 @@ TEST(GraspStore, AppenderCommitsByRenamingAStagingCopy) {
     a.append(seqs.back());
   }
   EXPECT_FALSE(fs::exists(stage));
+  // Through a symbolic link the file it points to is appended to; the link stays.
+  fs::create_symlink(file, tmp / "link.h5");
+  {
+    GraspFileAppender a(tmp / "link.h5", h, Provenance::now("t"));
+    seqs.push_back(make_seq(h, "s5", 2, rng));
+    a.append(seqs.back());
+  }
+  EXPECT_TRUE(fs::is_symlink(tmp / "link.h5"));
+  EXPECT_FALSE(fs::exists(stage));
   Dataset back = read_dataset(file);
   ASSERT_EQ(back.sequences.size(), seqs.size());
   for (std::size_t i = 0; i < seqs.size(); ++i) EXPECT_TRUE(back.sequences[i] == seqs[i]);
