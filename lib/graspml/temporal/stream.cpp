@@ -46,12 +46,6 @@ void append_num(std::string& s, double v, const char* f = "%.9g") {
   s.append(b, static_cast<std::size_t>(n));
 }
 
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-
 }  // namespace
 
 // ------------------------------------------------------------------ processor
