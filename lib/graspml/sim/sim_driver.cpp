@@ -245,7 +245,7 @@ static std::string build_mjcf(const json& cfg, const ObjectSpec& obj, const Hand
     << "<position name=\"rot_x\" joint=\"rot_x\" kp=\"" << hkp << "\"/>\n"
     << "<position name=\"rot_y\" joint=\"rot_y\" kp=\"" << hkp << "\"/>\n"
     << "<position name=\"approach\" joint=\"approach\" kp=\"" << skp << "\"/>\n"
-    << L.actuator_xml << "</actuator>\n<equality>\n" << L.equality_xml << "</equality>\n<sensor>\n" << L.sensor_xml << "</sensor>\n</mujoco>\n";
+    << L.actuator_xml << "</actuator>\n<contact>\n" << L.contact_xml << "</contact>\n<equality>\n" << L.equality_xml << "</equality>\n<sensor>\n" << L.sensor_xml << "</sensor>\n</mujoco>\n";
   return x.str();
 }
 
@@ -421,6 +421,21 @@ TrialParams SimDriver::sample(std::size_t index) const {
   }
   Vec3 o = mat_vec(R, offset);
   for (int k = 0; k < 3; ++k) p.grasp_pos[k] = c[k] + o[k];
+  // Table clearance (strategies.<s>.table_clearance): a planner does not drive
+  // the fingers into the table. When a fingertip on the closing path would end
+  // below this height, the hand stops short along its approach axis.
+  if (!grid && st.contains("table_clearance") && !I.layout.tips.empty()) {
+    const double clear = st.at("table_clearance").get<double>();
+    double lowest = 1e9;
+    for (const auto& t : I.layout.tips) lowest = std::min(lowest, p.grasp_pos[2] + mat_vec(R, {t[0], t[1], t[2]})[2]);
+    const double up = -R[8];  // world-z rise per metre of backing off along -z_G
+    double back = 0;
+    if (lowest < clear && up > 0.05) {
+      back = (clear - lowest) / up;
+      for (int k = 0; k < 3; ++k) p.grasp_pos[k] -= back * R[3 * k + 2];
+    }
+    p.info["standoff"] = back;
+  }
   p.grasp_rot = R;
   p.info["offset"] = {offset[0], offset[1], offset[2]};
   return p;

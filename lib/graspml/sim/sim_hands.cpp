@@ -1,5 +1,6 @@
 #include "graspml/sim/sim_hands.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -113,10 +114,21 @@ HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
   const double kp_p = h.at("proximal_kp"), kp_d = h.at("distal_kp"), damp = h.at("joint_damping");
   const double half_w = cols * p / 2, t = 0.006;
   const json& pre = h.at("preshape_j0_deg");
+  // Per-strategy finger preshape (hand.finger_preshape.<strategy>): any of
+  // proximal/distal_open/closed/speed and thumb_force_factor, else the hand's
+  // defaults. The SDH's own top ("spherical") grasp spreads the proximal links
+  // and holds the distal links bent so that the fingertips close horizontally
+  // below the palm; only the proximal joints close.
+  const json* fp = nullptr;
+  if (h.contains("finger_preshape") && h["finger_preshape"].contains(strategy)) fp = &h["finger_preshape"][strategy];
+  auto hv = [&](const char* key, double def) {
+    if (fp && fp->contains(key)) return fp->at(key).get<double>();
+    return h.value(key, def);
+  };
   // The thumb opposes two fingers: with equal torque limits it would be pushed back.
-  const double thumb_factor = h.value("thumb_force_factor", 2.0);
+  const double thumb_factor = hv("thumb_force_factor", 2.0);
   const double j0 = pre.value(strategy, 0.0) * 3.14159265358979323846 / 180.0;
-  std::ostringstream b, a, s, e;
+  std::ostringstream b, a, s, e, c;
   b.precision(9);
   a.precision(9);
   b << "<geom name=\"palm\" type=\"box\" size=\"" << v3(base + 0.02, base + 0.02, 0.01) << "\" pos=\""
@@ -158,14 +170,20 @@ HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
       << "<inertial pos=\"" << v3(-0.005, 0, Ld / 2) << "\" mass=\"" << fm * 0.7 << "\" diaginertia=\"2e-5 2e-5 5e-6\"/>\n";
     link(f.name + "_distal", Ld, drows, true);
     b << "</body>\n</body>\n</body>\n";
+    // The palm does not collide with the proximal links: on the SDH the
+    // proximal joint sits in a housing above the palm, so a spread finger
+    // (negative proximal angle) swings clear of it. Without this the palm box
+    // pushed spread fingers inwards before any contact.
+    if (h.value("palm_excludes_proximal", false))
+      c << "<exclude body1=\"hand\" body2=\"prox_" << f.name << "\"/>\n";
     for (const char* part : {"p", "d"}) {
       const std::string j = std::string("j") + part + "_" + f.name;
       a << "<position name=\"a_" << j << "\" joint=\"" << j << "\" kp=\"" << (part[0] == 'p' ? kp_p : kp_d)
         << "\" forcelimited=\"true\" forcerange=\"-1 1\"/>\n";
       const bool is_p = part[0] == 'p';
-      L.closing.push_back({"a_" + j, j, is_p ? h.value("proximal_open", -0.3) : h.value("distal_open", 0.0),
-                           is_p ? h.value("proximal_closed", 1.4) : h.value("distal_closed", 1.4),
-                           is_p ? h.value("proximal_speed", 1.2) : h.value("distal_speed", 1.2),
+      L.closing.push_back({"a_" + j, j, is_p ? hv("proximal_open", -0.3) : hv("distal_open", 0.0),
+                           is_p ? hv("proximal_closed", 1.4) : hv("distal_closed", 1.4),
+                           is_p ? hv("proximal_speed", 1.2) : hv("distal_speed", 1.2),
                            (is_p ? Lp + Ld / 2 : Ld / 2) * (f.turn == 0 ? thumb_factor : 1.0)});
     }
   }
@@ -177,6 +195,7 @@ HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
   L.actuator_xml = a.str();
   L.sensor_xml = s.str();
   L.equality_xml = e.str();
+  L.contact_xml = c.str();
   // Hand-spec order of sdh.json: with proximal sensors f1_proximal, f1_distal,
   // thumb_proximal, ...; the joints j0, then proximal/distal per f1, thumb, f3.
   L.joints.push_back({0, {{"j0_rotation", 1.0}}});
@@ -185,6 +204,24 @@ HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
     L.joints.push_back({0, {{std::string("jd_") + f, 1.0}}});
   }
   L.reach = Lp + Ld - palm;
+  // Fingertip positions in G along the closing path (the joint targets ramp
+  // from open towards closed at their speeds), for the table clearance of
+  // approaches from above (SimDriver::sample).
+  {
+    const double po = hv("proximal_open", -0.3), pc = hv("proximal_closed", 1.4), ps = hv("proximal_speed", 1.2);
+    const double dop = hv("distal_open", 0.0), dc = hv("distal_closed", 1.4), ds = hv("distal_speed", 1.2);
+    const double T = std::max(std::abs(pc - po) / std::max(ps, 1e-9), std::abs(dc - dop) / std::max(ds, 1e-9));
+    for (const auto& f : fingers) {
+      const double psi = (f.x > 0 ? 3.14159265358979323846 : 0.0) + f.turn * j0;
+      for (int k = 0; k <= 40; ++k) {
+        const double tk = T * k / 40.0;
+        const double a = po + std::copysign(std::min(ps * tk, std::abs(pc - po)), pc - po);
+        const double dd = dop + std::copysign(std::min(ds * tk, std::abs(dc - dop)), dc - dop);
+        const double in = Lp * std::sin(a) + Ld * std::sin(a + dd), along = Lp * std::cos(a) + Ld * std::cos(a + dd);
+        L.tips.push_back({f.x + in * std::cos(psi), f.y + in * std::sin(psi), -palm + along});
+      }
+    }
+  }
   return L;
 }
 

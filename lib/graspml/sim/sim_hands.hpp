@@ -9,6 +9,7 @@
 /// sphere per taxel (diameter = pitch) inside its own box site with a touch
 /// sensor, on a backing geom that does not collide. A site grid on one pad
 /// geom gives no pressure image (box-box contact yields only corner points).
+#include <array>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
@@ -48,11 +49,14 @@ struct HandLayout {
   std::string actuator_xml;  ///< finger actuators
   std::string sensor_xml;    ///< touch sensors, in TaxelMatrix order, row-major
   std::string equality_xml;  ///< finger couplings
+  std::string contact_xml;   ///< <exclude> pairs (links that cannot touch on the real hand)
   std::vector<TaxelMatrix> sensors;
   std::vector<ClosingDof> closing;
   std::vector<PresetDof> preset;  ///< per strategy: set by build_* from the strategy name
   std::vector<JointReadout> joints;
   double reach = 0;  ///< distance from the grasp centre to the fingertips along +z (m)
+  /// Fingertip points in G over the closing path (sim:3f; empty for pjg).
+  std::vector<std::array<double, 3>> tips;
 };
 
 /// sim:pjg. `hand` = the "hand" object of configs/sim/pjg.json.
