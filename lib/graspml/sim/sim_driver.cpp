@@ -423,18 +423,14 @@ TrialParams SimDriver::sample(std::size_t index) const {
   for (int k = 0; k < 3; ++k) p.grasp_pos[k] = c[k] + o[k];
   // Table clearance (strategies.<s>.table_clearance): a planner does not drive
   // the fingers into the table. When a fingertip on the closing path would end
-  // below this height, the hand stops short along its approach axis.
+  // below this height, the grasp is raised (the approach keeps its direction).
   if (!grid && st.contains("table_clearance") && !I.layout.tips.empty()) {
     const double clear = st.at("table_clearance").get<double>();
     double lowest = 1e9;
     for (const auto& t : I.layout.tips) lowest = std::min(lowest, p.grasp_pos[2] + mat_vec(R, {t[0], t[1], t[2]})[2]);
-    const double up = -R[8];  // world-z rise per metre of backing off along -z_G
-    double back = 0;
-    if (lowest < clear && up > 0.05) {
-      back = (clear - lowest) / up;
-      for (int k = 0; k < 3; ++k) p.grasp_pos[k] -= back * R[3 * k + 2];
-    }
-    p.info["standoff"] = back;
+    const double raise = std::max(0.0, clear - lowest);
+    p.grasp_pos[2] += raise;
+    p.info["raised"] = raise;
   }
   p.grasp_rot = R;
   p.info["offset"] = {offset[0], offset[1], offset[2]};

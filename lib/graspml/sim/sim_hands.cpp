@@ -110,7 +110,7 @@ HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
   const int drows = h.at("distal_rows"), prows = h.at("proximal_rows"), cols = h.at("cols");
   const bool prox = h.value("proximal_sensors", false);
   const double Lp = h.at("proximal_length"), Ld = h.at("distal_length"), base = h.at("base_offset");
-  const double palm = h.at("palm_distance"), fm = h.at("finger_mass"), mu = h.at("hand_friction");
+  const double fm = h.at("finger_mass"), mu = h.at("hand_friction");
   const double kp_p = h.at("proximal_kp"), kp_d = h.at("distal_kp"), damp = h.at("joint_damping");
   const double half_w = cols * p / 2, t = 0.006;
   const json& pre = h.at("preshape_j0_deg");
@@ -125,6 +125,9 @@ HandLayout build_3f(const json& h, const std::string& strategy, int condim) {
     if (fp && fp->contains(key)) return fp->at(key).get<double>();
     return h.value(key, def);
   };
+  // G (the grasp centre, the hand frame's origin) lies palm_distance in front
+  // of the palm: where the pads close in this preshape.
+  const double palm = hv("palm_distance", h.at("palm_distance").get<double>());
   // The thumb opposes two fingers: with equal torque limits it would be pushed back.
   const double thumb_factor = hv("thumb_force_factor", 2.0);
   const double j0 = pre.value(strategy, 0.0) * 3.14159265358979323846 / 180.0;
