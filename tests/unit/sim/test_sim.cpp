@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <tuple>
 
 #include "graspml/sim/sim_driver.hpp"
 #include "graspml/util/error.hpp"
@@ -261,4 +262,28 @@ TEST(SimPjg, SensorModelGainDriftAndSaturation) {
   // Drift: grasp i reads with sensitivity (1 - D * i / 1000).
   auto drifted = run_with({"sensor.drift_per_1000=100"}, 3);
   EXPECT_DOUBLE_EQ(drifted.result.sequence.extra["sensor_gain"].get<double>(), 0.7);
+}
+
+TEST(Sim3f, TopGraspIsRaisedUntilTheFingertipsClearTheTable) {
+  // The top preshape (configs/sim/3f.json): proximal from -0.6 towards 1.0,
+  // distal held at -0.2, G 0.12 m in front of the palm. A fingertip is
+  // 0.0865 cos a + 0.0685 cos(a - 0.2) - 0.12 below G; its deepest point on
+  // the closing path is at a = 0.0885 rad: 0.03423 m. The sphere (7 cm) with
+  // the grasp centre 3 cm below its top would put the tips at 0.04 - 0.0342 =
+  // 0.006 m, below the 1 cm clearance, so G is raised to 0.0442 m; the box
+  // (10 cm) is not raised.
+  for (auto [object, z, raised] : {std::tuple{"sphere", 0.01 + 0.03423, 0.00423}, std::tuple{"box", 0.07, 0.0}}) {
+    sim::SimOptions o;
+    o.hand = "3f";
+    o.object = object;
+    o.strategy = "top";
+    o.seed = 1;
+    o.sets = {"strategies.top.offset_sigma=[0,0,0]", "strategies.top.tilt_sigma_deg=0"};
+    sim::SimDriver d(o);
+    for (std::size_t i = 0; i < 3; ++i) {
+      auto p = d.sample(i);
+      EXPECT_NEAR(p.grasp_pos[2], z, 5e-4) << object << " grasp " << i;
+      EXPECT_NEAR(p.info["raised"].get<double>(), raised, 5e-4) << object;
+    }
+  }
 }
