@@ -96,8 +96,35 @@ std::vector<std::vector<std::vector<Mark>>> mark_results(const Results& r) {
   return out;
 }
 
+std::vector<MeanRow> mean_rows(const Results& r) {
+  const double conf = conf_of(r);
+  std::vector<MeanRow> out(r.features.size());
+  for (std::size_t f = 0; f < r.features.size(); ++f) {
+    MeanRow& m = out[f];
+    m.mean.assign(r.classifiers.size(), -1);
+    m.pooled.assign(r.classifiers.size(), {});
+    for (std::size_t c = 0; c < r.classifiers.size(); ++c) {
+      double sum = 0;
+      std::size_t cnt = 0;
+      for (std::size_t u = 0; u < r.units.size(); ++u) {
+        const CellResult* cell = r.cell(u, f, c);
+        if (!cell || !cell->ok) continue;
+        sum += cell->rate();
+        ++cnt;
+        m.pooled[c].present = true;
+        m.pooled[c].correct += cell->correct;
+        m.pooled[c].n += cell->n;
+      }
+      if (cnt) m.mean[c] = sum / static_cast<double>(cnt);
+    }
+    m.marks = mark_row(m.pooled, Significance::Intervals, conf);
+  }
+  return out;
+}
+
 std::string render_matrix_markdown(const Results& r) {
   const auto marks = mark_results(r);
+  const auto means = mean_rows(r);
   const double conf = conf_of(r);
   std::string s = "| Data, Feature |";
   std::string sep = "|---|";
@@ -107,8 +134,6 @@ std::string render_matrix_markdown(const Results& r) {
   }
   s += "\n" + sep + "\n";
   for (std::size_t f = 0; f < r.features.size(); ++f) {
-    std::vector<double> sum(r.classifiers.size(), 0.0);
-    std::vector<std::size_t> cnt(r.classifiers.size(), 0);
     for (std::size_t u = 0; u < r.units.size(); ++u) {
       s += "| " + md_escape(r.units[u].label) + ", " + feature_title(r.features[f]) + " |";
       for (std::size_t c = 0; c < r.classifiers.size(); ++c) {
@@ -123,34 +148,22 @@ std::string render_matrix_markdown(const Results& r) {
         if (m == Mark::Best) v = "**" + v + "**";
         if (m == Mark::Worst) v = "*" + v + "*";
         s += " " + v + " [" + fmt("%.1f", 100 * iv.lo) + ", " + fmt("%.1f", 100 * iv.hi) + "] |";
-        sum[c] += cell->rate();
-        ++cnt[c];
       }
       s += "\n";
     }
-    // Mean row: unweighted mean over the rows where the cell exists; marked by
-    // rank only (the mean of different data sets has no binomial interval).
-    std::vector<double> mean(r.classifiers.size(), -1);
-    for (std::size_t c = 0; c < r.classifiers.size(); ++c)
-      if (cnt[c]) mean[c] = sum[c] / static_cast<double>(cnt[c]);
-    double hi = -1, lo = 2;
-    std::size_t present = 0;
-    for (double m : mean)
-      if (m >= 0) {
-        hi = std::max(hi, m);
-        lo = std::min(lo, m);
-        ++present;
-      }
+    // Mean row (thesis Tables 4.4/4.5): the unweighted mean of the rates,
+    // marked by the row rule on the pooled counts (mean_rows).
     if (r.units.size() > 1) {
+      const MeanRow& m = means[f];
       s += "| Mean, " + feature_title(r.features[f]) + " |";
       for (std::size_t c = 0; c < r.classifiers.size(); ++c) {
-        if (mean[c] < 0) {
+        if (m.mean[c] < 0) {
           s += " - |";
           continue;
         }
-        std::string v = pct(mean[c]);
-        if (present > 1 && hi > lo && mean[c] == hi) v = "**" + v + "**";
-        if (present > 1 && hi > lo && mean[c] == lo) v = "*" + v + "*";
+        std::string v = pct(m.mean[c]);
+        if (m.marks[c] == Mark::Best) v = "**" + v + "**";
+        if (m.marks[c] == Mark::Worst) v = "*" + v + "*";
         s += " " + v + " |";
       }
       s += "\n";
@@ -160,7 +173,8 @@ std::string render_matrix_markdown(const Results& r) {
        "significant (" +
        (sig_of(r) == Significance::McNemar ? std::string("exact McNemar test on the same samples")
                                            : std::string("non-overlapping intervals")) +
-       "); - = not trained (see results.json for the reason).\n";
+       "); Mean rows: unweighted mean of the rates, marked by non-overlapping intervals of the pooled counts "
+       "(total correct / total tested over the data sets); - = not trained (see results.json for the reason).\n";
   return s;
 }
 

@@ -19,6 +19,19 @@ std::string feature_title(const std::string& rep);
 /// mark_row with the significance test and confidence of the run's config.
 std::vector<std::vector<std::vector<Mark>>> mark_results(const Results& r);
 
+/// The Mean row of each feature block: per classifier the unweighted mean of
+/// its rates over the units where it has a result, and the pooled counts
+/// (Σ correct, Σ tested over the same units). Marked by the data-set rows'
+/// rule (mark_row, non-overlapping Agresti–Coull intervals at the run's
+/// confidence) applied to the pooled counts; always the interval rule, since
+/// McNemar's pairing does not carry over to a pool of different data sets.
+struct MeanRow {
+  std::vector<double> mean;       ///< per classifier; < 0 = no result in any unit
+  std::vector<RowEntry> pooled;   ///< per classifier
+  std::vector<Mark> marks;        ///< per classifier
+};
+std::vector<MeanRow> mean_rows(const Results& r);
+
 /// Table 4.4/4.5: one block of rows per feature ("D1, Moments"), one column per
 /// classifier; a cell "75.5% [74.4, 76.5]" (rate and Agresti–Coull interval),
 /// **bold** best, *italic* worst; "-" for a skipped cell; a Mean row per block.
