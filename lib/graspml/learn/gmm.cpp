@@ -1,6 +1,7 @@
 #include "graspml/learn/gmm.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <limits>
 
@@ -74,6 +75,9 @@ std::vector<int> kmeans_labels(const Eigen::MatrixXd& X, int K, std::uint64_t se
 }
 
 // M-step: weights, means and regularised covariances from responsibilities R (n x K).
+// The full covariance Σ_k = Σ_i r_ik (x_i − μ_k)(x_i − μ_k)ᵀ / N_k is one
+// symmetric rank-n update of the rows (x_i − μ_k)·√r_ik (SYRK: half the flops
+// of the general product, and this product is most of EM's time).
 void m_step(const Eigen::MatrixXd& X, const Eigen::MatrixXd& R, const EmOptions& opt, GaussianMixture& g) {
   const int K = static_cast<int>(R.cols());
   const Eigen::Index d = X.cols();
@@ -81,32 +85,41 @@ void m_step(const Eigen::MatrixXd& X, const Eigen::MatrixXd& R, const EmOptions&
   g.weights = Nk / Nk.sum();
   g.means = (R.transpose() * X).array().colwise() / Nk.array();
   g.covariances.assign(K, {});
+  Eigen::MatrixXd D(X.rows(), d);
   for (int k = 0; k < K; ++k) {
-    const Eigen::MatrixXd D = X.rowwise() - g.means.row(k);
     if (opt.covariance == "full") {
-      Eigen::MatrixXd S = (D.array().colwise() * R.col(k).array()).matrix().transpose() * D / Nk[k];
+      D = (X.rowwise() - g.means.row(k)).array().colwise() * R.col(k).array().sqrt();
+      Eigen::MatrixXd S = Eigen::MatrixXd::Zero(d, d);
+      S.selfadjointView<Eigen::Lower>().rankUpdate(D.transpose(), 1.0 / Nk[k]);
+      S.triangularView<Eigen::StrictlyUpper>() = S.transpose();
       S.diagonal().array() += opt.reg_covar;
-      g.covariances[k] = S;
+      g.covariances[k] = std::move(S);
     } else {
+      D = X.rowwise() - g.means.row(k);
       Eigen::VectorXd v = (D.array().square().colwise() * R.col(k).array()).colwise().sum().transpose() / Nk[k];
       v.array() += opt.reg_covar;
       g.covariances[k] = v;
     }
   }
-  (void)d;
 }
 
-// log(w_k N(x_i | μ_k, Σ_k)) for all i, k.
+// log(w_k N(x_i | μ_k, Σ_k)) for all i, k. Full covariances: with the inverse
+// Cholesky factor P_k = L_k⁻¹ (computed once per component by prepare()), the
+// Mahalanobis distance is ‖P_k x_i − P_k μ_k‖², i.e. one triangular matrix
+// product X P_kᵀ for all samples instead of a triangular solve of X − μ_k.
 Eigen::MatrixXd weighted_log_prob(const Eigen::MatrixXd& X, const GaussianMixture& g) {
   const int K = g.components();
   Eigen::MatrixXd L(X.rows(), K);
+  Eigen::MatrixXd Z(X.rows(), X.cols());
   for (int k = 0; k < K; ++k) {
-    const Eigen::MatrixXd D = X.rowwise() - g.means.row(k);
     Eigen::VectorXd m;
     if (g.covariance == "full") {
-      const Eigen::MatrixXd Z = g.chol_[k].triangularView<Eigen::Lower>().solve(D.transpose());
-      m = Z.colwise().squaredNorm().transpose();
+      const Eigen::MatrixXd& P = g.prec_chol_[k];
+      Z.noalias() = X * P.transpose().triangularView<Eigen::Upper>();
+      const Eigen::RowVectorXd c = (P.triangularView<Eigen::Lower>() * g.means.row(k).transpose()).transpose();
+      m = (Z.rowwise() - c).rowwise().squaredNorm();
     } else {
+      const Eigen::MatrixXd D = X.rowwise() - g.means.row(k);
       m = (D.array().rowwise() * g.chol_[k].col(0).transpose().array()).square().rowwise().sum();
     }
     L.col(k) = (-0.5 * m.array() + g.log_norm_[k] + std::log(g.weights[k])).matrix();
@@ -124,6 +137,7 @@ void GaussianMixture::prepare() {
   const int K = components();
   const Eigen::Index d = means.cols();
   chol_.assign(K, {});
+  prec_chol_.assign(covariance == "full" ? K : 0, {});
   log_norm_.resize(K);
   for (int k = 0; k < K; ++k) {
     if (covariance == "full") {
@@ -132,6 +146,7 @@ void GaussianMixture::prepare() {
         throw DataError("training data", "covariance of mixture component " + std::to_string(k) +
                                              " is not positive definite (increase gmm.reg_covar)");
       chol_[k] = llt.matrixL();
+      prec_chol_[k] = chol_[k].triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(d, d));
       log_norm_[k] = -0.5 * d * kLog2Pi - chol_[k].diagonal().array().log().sum();
     } else {
       if ((covariances[k].array() <= 0).any())
@@ -173,7 +188,59 @@ double GaussianMixture::mean_log_likelihood(const Eigen::MatrixXd& X) const {
   return logsumexp_rows(weighted_log_prob(X, *this)).mean();
 }
 
-GaussianMixture fit_gaussian_mixture(const Eigen::MatrixXd& X, const EmOptions& opt) {
+GaussianMixture split_largest_component(const GaussianMixture& from) {
+  const int K = from.components();
+  const Eigen::Index d = from.means.cols();
+  // Cut a component through its mean, perpendicular to its principal axis v
+  // (variance λ): each half of a Gaussian has its mean at ±√(2λ/π) v and the
+  // covariance Σ − (2/π) λ v vᵀ. Those moments, with half the weight each,
+  // start the component and the new component K. The component cut is the
+  // one whose cut removes the most scatter, w·(2/π)·λ (as bisecting k-means
+  // bisects the cluster of largest scatter): the heaviest component is often
+  // a compact one, and cutting it leaves two real clusters merged.
+  int j = 0;
+  double best = -1, lambda = 0;
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(d);
+  for (int k = 0; k < K; ++k) {
+    double l;
+    Eigen::VectorXd u = Eigen::VectorXd::Zero(d);
+    if (from.covariance == "full") {
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(from.covariances[k]);
+      l = es.eigenvalues()[d - 1];
+      u = es.eigenvectors().col(d - 1);
+    } else {
+      Eigen::Index a;
+      l = from.covariances[k].col(0).maxCoeff(&a);
+      u[a] = 1;
+    }
+    if (from.weights[k] * l > best) {
+      best = from.weights[k] * l;
+      j = k;
+      lambda = l;
+      v = u;
+    }
+  }
+  const double c = 2.0 / M_PI;
+  GaussianMixture g;
+  g.covariance = from.covariance;
+  g.weights.resize(K + 1);
+  g.weights.head(K) = from.weights;
+  g.weights[j] = g.weights[K] = from.weights[j] / 2;
+  g.means.resize(K + 1, d);
+  g.means.topRows(K) = from.means;
+  const Eigen::RowVectorXd off = std::sqrt(c * lambda) * v.transpose();
+  g.means.row(j) = from.means.row(j) + off;
+  g.means.row(K) = from.means.row(j) - off;
+  g.covariances = from.covariances;
+  if (g.covariance == "full")
+    g.covariances[j] -= c * lambda * v * v.transpose();
+  else
+    g.covariances[j] -= c * lambda * v.cwiseProduct(v);
+  g.covariances.push_back(g.covariances[j]);
+  return g;
+}
+
+GaussianMixture fit_gaussian_mixture(const Eigen::MatrixXd& X, const EmOptions& opt, const GaussianMixture* from) {
   const Eigen::Index n = X.rows(), d = X.cols();
   const int K = opt.components;
   if (n < K)
@@ -181,16 +248,22 @@ GaussianMixture fit_gaussian_mixture(const Eigen::MatrixXd& X, const EmOptions& 
                                          std::to_string(K) + " samples, found " + std::to_string(n));
   GaussianMixture g;
   g.covariance = opt.covariance;
-  const auto lab = kmeans_labels(X, K, opt.seed);
-  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, K);
-  for (Eigen::Index i = 0; i < n; ++i) R(i, lab[i]) = 1.0;
-  m_step(X, R, opt, g);
+  if (from && from->components() == K - 1 && from->covariance == opt.covariance) {
+    g = split_largest_component(*from);
+  } else {
+    const auto lab = kmeans_labels(X, K, opt.seed);
+    Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, K);
+    for (Eigen::Index i = 0; i < n; ++i) R(i, lab[i]) = 1.0;
+    m_step(X, R, opt, g);
+  }
   g.prepare();
+  Eigen::MatrixXd R;
   double prev = -std::numeric_limits<double>::infinity(), ll = prev;
   for (int it = 1; it <= opt.max_iter; ++it) {
     const Eigen::MatrixXd L = weighted_log_prob(X, g);
     const Eigen::VectorXd lse = logsumexp_rows(L);
     ll = lse.mean();
+    g.trace.push_back(ll);
     g.iterations = it;
     if (std::abs(ll - prev) < opt.tol) {
       g.converged = true;
@@ -216,6 +289,7 @@ GmmClassifier::GmmClassifier(const nlohmann::json& p) : params_(p) {
   max_iter_ = param_int(p, "gmm", "max_iter", 1, 100000);
   tol_ = param_number(p, "gmm", "tol", 0, 1e6, true);
   patience_ = param_int(p, "gmm", "patience", 1, 1000);
+  init_ = p.contains("init") ? param_choice(p, "gmm", "init", {"kmeans", "split"}) : std::string("kmeans");
   priors_ = param_choice(p, "gmm", "priors", {"empirical", "equal"});
 }
 
@@ -240,9 +314,11 @@ void GmmClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const F
       // BIC over K = 1 .. max_components (at most one component per sample).
       const int kmax = std::min<int>(max_components_, static_cast<int>(rows.size()));
       int since_best = 0;
+      GaussianMixture last;
       for (int K = 1; K <= kmax; ++K) {
         eo.components = K;
-        GaussianMixture g = fit_gaussian_mixture(Xc, eo);
+        GaussianMixture g = fit_gaussian_mixture(Xc, eo, init_ == "split" && K > 1 ? &last : nullptr);
+        if (init_ == "split") last = g;
         if (K == 1 || g.bic < mix_[c].bic) {
           mix_[c] = std::move(g);
           since_best = 0;

@@ -23,6 +23,9 @@ struct GaussianMixture {
   double bic = 0;                   ///< BIC on the training samples (lower is better)
   int iterations = 0;
   bool converged = false;
+  /// Mean log-likelihood of the training rows after each E-step (not saved;
+  /// EM guarantees it never decreases, which the tests check).
+  std::vector<double> trace;
 
   int components() const { return static_cast<int>(weights.size()); }
   /// Factorise the covariances; call after changing them. FormatError if one is
@@ -36,6 +39,7 @@ struct GaussianMixture {
   // Derived by prepare(): per component the lower Cholesky factor L (Σ = L Lᵀ)
   // or the diagonal inverse standard deviations, and log normalising constants.
   std::vector<Eigen::MatrixXd> chol_;
+  std::vector<Eigen::MatrixXd> prec_chol_;  ///< full: L⁻¹ (lower), for the batch E-step
   Eigen::VectorXd log_norm_;
 };
 
@@ -50,13 +54,23 @@ struct EmOptions {
 
 /// Fit one mixture by EM from a seeded k-means++ / Lloyd initialisation.
 /// DataError if X has fewer rows than components.
-GaussianMixture fit_gaussian_mixture(const Eigen::MatrixXd& X, const EmOptions& opt);
+/// With `from` (a fitted mixture of components − 1 components), EM starts
+/// instead from `from` with one component split in two
+/// (split_largest_component).
+GaussianMixture fit_gaussian_mixture(const Eigen::MatrixXd& X, const EmOptions& opt,
+                                     const GaussianMixture* from = nullptr);
+
+/// `from` with one component replaced by the two halves of it cut through its
+/// mean perpendicular to its principal axis (moment-matched): the component of
+/// largest weight × principal variance, i.e. whose cut removes most scatter.
+GaussianMixture split_largest_component(const GaussianMixture& from);
 
 class GmmClassifier : public Classifier {
  public:
   /// params: components (0 = choose by BIC), max_components in [1, 100],
   /// covariance full|diag, reg_covar >= 0, max_iter >= 1, tol > 0,
-  /// patience >= 1, priors empirical|equal.
+  /// patience >= 1, priors empirical|equal, init kmeans|split (how EM starts
+  /// each K of the BIC search; absent in older bundles = kmeans).
   explicit GmmClassifier(const nlohmann::json& params);
 
   std::string type() const override { return "gmm"; }
@@ -76,7 +90,7 @@ class GmmClassifier : public Classifier {
  private:
   nlohmann::json params_;
   int components_ = 0, max_components_ = 19, max_iter_ = 100, patience_ = 2;
-  std::string covariance_, priors_;
+  std::string covariance_, priors_, init_ = "kmeans";
   double reg_ = 1e-6, tol_ = 1e-3;
   GaussianMixture mix_[2];
   double prior_[2] = {0.5, 0.5};
