@@ -4,7 +4,10 @@
 // (which runs scikit-learn on the same files). Not a Google Benchmark: the
 // quantities are whole CV runs, printed as one JSON object on stdout.
 //
-//   bench_learn DATA.bin [--threads N] [--classifiers svm,adaboost,knn,gmm]
+//   bench_learn DATA.bin [--threads N] [--classifiers svm,adaboost,knn,gmm] [--latency-only]
+//
+// --latency-only skips the cross-validation (cv fields 0): one fit on all
+// samples and the latency of its predictions.
 //
 // DATA.bin: int64 n, int64 d, float32 X[n*d] (row-major), int8 y[n], int32 fold[n].
 #include <chrono>
@@ -39,17 +42,20 @@ double process_cpu_seconds() { return cpu_seconds(CLOCK_PROCESS_CPUTIME_ID); }
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::cerr << "usage: bench_learn DATA.bin [--threads N] [--classifiers a,b]\n";
+    std::cerr << "usage: bench_learn DATA.bin [--threads N] [--classifiers a,b] [--latency-only]\n";
     return 2;
   }
   int threads = 1;
+  bool latency_only = false;
   std::vector<std::string> types = {"svm", "adaboost", "knn", "gmm"};
-  for (int i = 2; i + 1 < argc; i += 2) {
+  for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--threads") threads = std::stoi(argv[i + 1]);
+    if (a == "--latency-only") latency_only = true;
+    if (i + 1 >= argc) continue;
+    if (a == "--threads") threads = std::stoi(argv[++i]);
     if (a == "--classifiers") {
       types.clear();
-      std::string s = argv[i + 1], item;
+      std::string s = argv[++i], item;
       for (char c : s + ",") {
         if (c == ',') {
           if (!item.empty()) types.push_back(item);
@@ -85,7 +91,7 @@ int main(int argc, char** argv) {
     learn::FitOptions fo;
     const double p0 = process_cpu_seconds();
     const auto t0 = Clock::now();
-    const double acc = learn::cross_validation_accuracy(make, X, y, fold, fo, threads);
+    const double acc = latency_only ? 0.0 : learn::cross_validation_accuracy(make, X, y, fold, fo, threads);
     const double cv_s = std::chrono::duration<double>(Clock::now() - t0).count();
     const double cv_cpu_s = process_cpu_seconds() - p0;
     // Latency: one model fitted on all samples, one sample at a time.
