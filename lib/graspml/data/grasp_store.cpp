@@ -562,21 +562,18 @@ struct H5GraspFile {
     n_samples += ns;
   }
 
-  /// Raise the committed count to the sequences appended so far. An appender
-  /// calls it only after the appended data and extents are flushed (and
-  /// fsynced): HDF5 writes its metadata cache in no particular order, so a
-  /// count flushed together with the new extents could reach the file before
-  /// them if the process dies mid-flush (seen once in 200 kill points under
-  /// load: the count said one sequence more than /sequences/offset held).
+  /// Raise the committed count to the sequences appended so far. Readers use
+  /// only the first `sequence_count` sequences; a file reaches its own name
+  /// only once complete (renamed by the writer, exchanged by the appender),
+  /// so the count and the arrays it counts are written by one HDF5 close.
   void commit_count() { h5::write_attr_int(file, "sequence_count", static_cast<std::int64_t>(n_seq)); }
 
-  void flush(bool sync) {
+  void flush() {
     if (broken) throw IoError(display + ": an earlier write failed; the file is no longer written");
     if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) {
       broken = true;
       throw IoError(display + ": flush failed (disk full?)");
     }
-    if (sync) util::fsync_path(path);
   }
 
   /// Drop every handle without letting HDF5 write anything more.
@@ -660,7 +657,7 @@ std::size_t GraspFileWriter::sequence_count() const { return impl_->count; }
 
 void GraspFileWriter::commit() {
   impl_->flush_buffer();
-  impl_->h5.flush(false);
+  impl_->h5.flush();
   impl_->h5.close();
   impl_->out.commit();
   impl_->committed = true;

@@ -132,8 +132,7 @@ void AtomicOutput::commit() {
     discard();
     throw IoError(target_ + ": cannot rename temporary file into place: " + std::strerror(err));
   }
-  fs::path p(target_);
-  fsync_path(p.has_parent_path() ? p.parent_path().string() : ".");
+  fsync_parent(target_);
   done_ = true;
 }
 
