@@ -88,10 +88,15 @@ record() {
   local f="$out/data/$name.h5"
   [ -f "$f" ] && return 0
   rm -f "$f.partial"
+  local t0; t0=$(date +%s)
   "$gm" record -q --hand "$hand" --object "$object" --strategy "$strategy" --n "$n" --seed "$s" \
     --threads "$threads" --session "$name" -o "$f.partial" "$@"
   mv "$f.partial" "$f"
+  recorded_in "$f" "$t0"
 }
+# recorded_in FILE T0: keep the recording time beside the data set, so a run
+# that reuses it (a second start) still reports what recording it cost.
+recorded_in() { echo "$(( $(date +%s) - $2 ))" > "$1.seconds"; }
 # record_into FILE-NAME ...: several recordings appended into one file (knowledge sets)
 append_into() {
   local name="$1" hand="$2" object="$3" strategy="$4" n="$5" s="$6"; shift 6
@@ -123,7 +128,7 @@ record_knowledge() {
   local f="$out/data/knowledge.h5"
   [ -f "$f" ] && return 0
   rm -f "$f.partial"
-  local k=100
+  local k=100 t0; t0=$(date +%s)
   for object in box cylinder sphere; do
     for scale in 0.75 1 1.25; do
       for strategy in side top spherical; do
@@ -139,6 +144,7 @@ record_knowledge() {
     done
   done
   mv "$f.partial" "$f"
+  recorded_in "$f" "$t0"
 }
 
 record_sessions() {
@@ -148,10 +154,12 @@ record_sessions() {
   local f="$out/data/sessions.h5"
   [ -f "$f" ] && return 0
   rm -f "$f.partial"
+  local t0; t0=$(date +%s)
   append_into sessions sim:pjg cylinder side "$n_s" $((seed + 201)) --session S1
   append_into sessions sim:pjg cylinder side "$n_s" $((seed + 202)) --session S2 \
     --set sensor.session_gain=0.85 --set sensor.session_offset=40 --drift -0.2
   mv "$f.partial" "$f"
+  recorded_in "$f" "$t0"
 }
 
 record_grid() {

@@ -415,6 +415,16 @@ def main():
         for line in open(os.path.join(out, "timing.tsv")):
             k, v = line.rstrip("\n").split("\t")
             timing[k] = int(v)
+    # Recording time of every data set (data/NAME.h5.seconds, written when it
+    # was recorded): a run that reused data sets from an earlier start of the
+    # same run still reports the whole cost.
+    data_seconds = {}
+    ddir = os.path.join(out, "data")
+    if os.path.isdir(ddir):
+        for name in sorted(os.listdir(ddir)):
+            if name.endswith(".h5.seconds"):
+                data_seconds[name[:-len(".h5.seconds")]] = int(open(os.path.join(ddir, name)).read().strip())
+    recorded_now = sum(v for k, v in timing.items() if k.startswith('record'))
     try:
         commit = subprocess.run(["git", "-C", os.path.dirname(os.path.abspath(__file__)), "rev-parse", "--short", "HEAD"],
                                 capture_output=True, text=True).stdout.strip()
@@ -423,8 +433,9 @@ def main():
     md = ["# grasp-ml reproduces the thesis: results report\n",
           f"Command: `scripts/reproduce-thesis.sh{' --quick' if a.mode == 'quick' else ''} --seed {a.seed}` · "
           f"commit {commit} · machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()} · "
-          f"run time {timing.get('total', '?')} s (recording "
-          f"{sum(v for k, v in timing.items() if k.startswith('record'))} s) · generated "
+          f"run time {timing.get('total', '?')} s (recording {recorded_now} s)"
+          + (f"; all data sets together took {sum(data_seconds.values())} s to record, including those reused "
+             f"from an earlier start of the run (table at the end)" if data_seconds else "") + " · generated "
           f"{datetime.datetime.utcnow().strftime('%Y-%m-%d %H:%M UTC')}.\n",
           "Every grasp-ml number below comes from this run's output files; the thesis's numbers come from "
           "scripts/thesis_reference.json (read from the thesis text, with its line numbers). The data are recorded "
@@ -453,6 +464,9 @@ def main():
     if timing:
         md.append("## Run time per step\n\n| step | seconds |\n|---|---|\n" +
                   "".join(f"| {k} | {v} |\n" for k, v in timing.items()))
+    if data_seconds:
+        md.append("## Recording time per data set\n\n| data set | seconds |\n|---|---|\n" +
+                  "".join(f"| {k} | {v} |\n" for k, v in data_seconds.items()))
     text = "\n".join(md)
     with open(os.path.join(out, "README.md.tmp"), "w") as f:
         f.write(text)
