@@ -218,6 +218,76 @@ TEST(Knn, KdTreeAndLinearScanAgree) {
   EXPECT_EQ(a->probability(Q), b->probability(Q));
 }
 
+TEST(Knn, BoundedScanEqualsLinearScan) {
+  // The bounded scan must return the linear scan's neighbours, in its order,
+  // on data where the projection bound prunes well (few latent factors, as
+  // tactile images), on isotropic data where it hardly prunes, with exact
+  // duplicates (ties in distance) and with queries that are training samples.
+  util::Rng rng(21);
+  for (const int latent : {6, 0}) {
+    const int n = 1500, d = 96, nq = 200;
+    Eigen::MatrixXd A(std::max(latent, 1), d);
+    for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = rng.normal();
+    auto sample = [&](float* row) {
+      Eigen::VectorXd z(std::max(latent, 1));
+      for (Eigen::Index i = 0; i < z.size(); ++i) z[i] = rng.normal();
+      for (int j = 0; j < d; ++j)
+        row[j] = static_cast<float>((latent > 0 ? A.col(j).dot(z) : 0.0) + 0.3 * rng.normal());
+    };
+    Matrix X(n, d), Q(nq, d);
+    std::vector<int> y(n);
+    for (int i = 0; i < n; ++i) {
+      if (i % 50 == 49)
+        X.row(i) = X.row(i - 7);  // an exact duplicate: equal distances, different indices
+      else
+        sample(X.row(i).data());
+      y[i] = X(i, 0) + X(i, 1) > 0 ? 1 : 0;
+    }
+    for (int i = 0; i < nq; ++i) {
+      if (i % 4 == 0)
+        Q.row(i) = X.row(i * 5 + 42);  // a training sample (and at i*5+42 = 49 mod 50, its duplicate)
+      else
+        sample(Q.row(i).data());
+    }
+    for (const int k : {1, 3, 8}) {
+      auto lin = make_classifier("knn", {{"k", k}, {"algorithm", "brute"}});
+      auto bnd = make_classifier("knn", {{"k", k}, {"algorithm", "bounded"}, {"bound_dims", 8}});
+      lin->fit(X, y);
+      bnd->fit(X, y);
+      auto& L = dynamic_cast<KnnClassifier&>(*lin);
+      auto& B = dynamic_cast<KnnClassifier&>(*bnd);
+      ASSERT_FALSE(L.uses_bound());
+      ASSERT_TRUE(B.uses_bound());
+      for (int i = 0; i < nq; ++i) {
+        const auto a = L.neighbours(Q.row(i).data()), b = B.neighbours(Q.row(i).data());
+        ASSERT_EQ(a, b) << "latent " << latent << " k " << k << " query " << i;
+        ASSERT_EQ(a.size(), static_cast<std::size_t>(k));
+      }
+      EXPECT_EQ(lin->probability(Q), bnd->probability(Q));
+    }
+  }
+}
+
+TEST(Knn, AutoUsesTheBoundFromBoundMinDims) {
+  util::Rng rng(22);
+  Matrix X(200, 70);
+  std::vector<int> y(200);
+  for (Eigen::Index i = 0; i < X.size(); ++i) X.data()[i] = static_cast<float>(rng.normal());
+  for (int i = 0; i < 200; ++i) y[i] = i % 2;
+  auto a = make_classifier("knn", {{"bound_min_dims", 64}});
+  auto b = make_classifier("knn", {{"bound_min_dims", 71}});
+  a->fit(X, y);
+  b->fit(X, y);
+  EXPECT_TRUE(dynamic_cast<KnnClassifier&>(*a).uses_bound());
+  EXPECT_FALSE(dynamic_cast<KnnClassifier&>(*b).uses_bound());
+  EXPECT_FALSE(dynamic_cast<KnnClassifier&>(*b).uses_kdtree());
+  // The basis is rebuilt when a saved model is loaded: same predictions.
+  auto c = make_classifier("knn", {{"bound_min_dims", 64}});
+  c->load_state(a->save_state());
+  EXPECT_TRUE(dynamic_cast<KnnClassifier&>(*c).uses_bound());
+  EXPECT_EQ(a->probability(X), c->probability(X));
+}
+
 TEST(Gmm, BicChoosesTheTrueNumberOfComponents) {
   // Class 1 has three well separated clusters, class 0 one: BIC must pick 3 and 1.
   util::Rng rng(12);
