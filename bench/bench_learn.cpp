@@ -12,6 +12,7 @@
 // DATA.bin: int64 n, int64 d, float32 X[n*d] (row-major), int8 y[n], int32 fold[n].
 #include <chrono>
 #include <ctime>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -39,6 +40,18 @@ double thread_cpu_seconds() { return cpu_seconds(CLOCK_THREAD_CPUTIME_ID); }
 // All threads of the process: the CPU cost of a cross-validation run.
 double process_cpu_seconds() { return cpu_seconds(CLOCK_PROCESS_CPUTIME_ID); }
 }  // namespace
+
+// XOR of every word: a reduction the compiler may reorder and vectorise
+// freely, so its time is that of reading the memory (the floor of any exact
+// SVM evaluation that must read every support vector).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+std::uint32_t xor_all(const std::uint32_t* w, std::size_t n) {
+  std::uint32_t x = 0;
+  for (std::size_t i = 0; i < n; ++i) x ^= w[i];
+  return x;
+}
 
 int main(int argc, char** argv) {
   if (argc < 2) {
@@ -107,9 +120,20 @@ int main(int argc, char** argv) {
     const double lat_cpu_us = (thread_cpu_seconds() - c1) * 1e6 / reps;
     nlohmann::json row = {{"classifier", type}, {"cv_seconds", cv_s}, {"cv_cpu_seconds", cv_cpu_s}, {"accuracy", acc},
                           {"latency_us", lat_us}, {"latency_cpu_us", lat_cpu_us}};
-    if (type == "svm")
-      row["support_vectors"] = dynamic_cast<const learn::SvmClassifier&>(dynamic_cast<learn::Pipeline&>(*m).classifier())
-                                   .support_vector_count();
+    if (type == "svm") {
+      const std::size_t l =
+          dynamic_cast<const learn::SvmClassifier&>(dynamic_cast<learn::Pipeline&>(*m).classifier()).support_vector_count();
+      row["support_vectors"] = l;
+      // The floor for any exact evaluation: one pass over the support vectors
+      // as floats (l x d x 4 bytes), summed, warm, on this core.
+      std::vector<std::uint32_t> sv(l * static_cast<std::size_t>(d), 1u);
+      std::uint32_t acc_x = xor_all(sv.data(), sv.size());
+      const auto t2 = Clock::now();
+      const int passes = 500;
+      for (int r = 0; r < passes; ++r) acc_x ^= xor_all(sv.data(), sv.size());
+      sink = sink + acc_x;
+      row["sv_read_floor_us"] = std::chrono::duration<double, std::micro>(Clock::now() - t2).count() / passes;
+    }
     if (type == "gmm") {
       const auto& g = dynamic_cast<const learn::GmmClassifier&>(dynamic_cast<learn::Pipeline&>(*m).classifier());
       row["components"] = {g.components(0), g.components(1)};
