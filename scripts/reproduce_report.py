@@ -418,12 +418,20 @@ def main():
     # Recording time of every data set (data/NAME.h5.seconds, written when it
     # was recorded): a run that reused data sets from an earlier start of the
     # same run still reports the whole cost.
-    data_seconds = {}
+    # A set is reused when its time was written before this start (the script
+    # rewrites data/params.txt when it starts).
+    data_seconds, reused = {}, {}
     ddir = os.path.join(out, "data")
+    started = os.path.getmtime(os.path.join(ddir, "params.txt")) if os.path.exists(os.path.join(ddir, "params.txt")) \
+        else float("inf")
     if os.path.isdir(ddir):
         for name in sorted(os.listdir(ddir)):
             if name.endswith(".h5.seconds"):
-                data_seconds[name[:-len(".h5.seconds")]] = int(open(os.path.join(ddir, name)).read().strip())
+                path = os.path.join(ddir, name)
+                key = name[:-len(".h5.seconds")]
+                data_seconds[key] = int(open(path).read().strip())
+                if os.path.getmtime(path) < started:
+                    reused[key] = data_seconds[key]
     recorded_now = sum(v for k, v in timing.items() if k.startswith('record'))
     try:
         commit = subprocess.run(["git", "-C", os.path.dirname(os.path.abspath(__file__)), "rev-parse", "--short", "HEAD"],
@@ -434,8 +442,9 @@ def main():
           f"Command: `scripts/reproduce-thesis.sh{' --quick' if a.mode == 'quick' else ''} --seed {a.seed}` · "
           f"commit {commit} · machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()} · "
           f"run time {timing.get('total', '?')} s (recording {recorded_now} s)"
-          + (f"; all data sets together took {sum(data_seconds.values())} s to record, including those reused "
-             f"from an earlier start of the run (table at the end)" if data_seconds else "") + " · generated "
+          + (f"; {', '.join(reused)} were recorded by an earlier start of the same run and reused "
+             f"({sum(reused.values())} s), so recording took {recorded_now + sum(reused.values())} s in all"
+             if reused else "") + " · generated "
           f"{datetime.datetime.utcnow().strftime('%Y-%m-%d %H:%M UTC')}.\n",
           "Every grasp-ml number below comes from this run's output files; the thesis's numbers come from "
           "scripts/thesis_reference.json (read from the thesis text, with its line numbers). The data are recorded "
