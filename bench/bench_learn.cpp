@@ -5,7 +5,10 @@
 // quantities are whole CV runs, printed as one JSON object on stdout.
 //
 //   bench_learn DATA.bin [--threads N] [--classifiers svm,adaboost,knn,gmm] [--latency-only]
+//               [--svm-solver own|libsvm]
 //
+// --svm-solver sets svm.solver (default: configs/classifiers.json's), so the
+// own SMO solver and libsvm's svm_train can be timed on the same binary.
 // --latency-only skips the cross-validation (cv fields 0): one fit on all
 // samples and the latency of its predictions.
 //
@@ -42,17 +45,19 @@ double process_cpu_seconds() { return cpu_seconds(CLOCK_PROCESS_CPUTIME_ID); }
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::cerr << "usage: bench_learn DATA.bin [--threads N] [--classifiers a,b] [--latency-only]\n";
+    std::cerr << "usage: bench_learn DATA.bin [--threads N] [--classifiers a,b] [--latency-only] [--svm-solver own|libsvm]\n";
     return 2;
   }
   int threads = 1;
   bool latency_only = false;
+  std::string svm_solver;
   std::vector<std::string> types = {"svm", "adaboost", "knn", "gmm"};
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--latency-only") latency_only = true;
     if (i + 1 >= argc) continue;
     if (a == "--threads") threads = std::stoi(argv[++i]);
+    if (a == "--svm-solver") svm_solver = argv[++i];
     if (a == "--classifiers") {
       types.clear();
       std::string s = argv[++i], item;
@@ -87,7 +92,9 @@ int main(int argc, char** argv) {
 
   nlohmann::json out = {{"samples", n}, {"dims", d}, {"threads", threads}, {"results", nlohmann::json::array()}};
   for (const auto& type : types) {
-    auto make = [&] { return std::unique_ptr<learn::Classifier>(new learn::Pipeline(names, spec, type, {})); };
+    nlohmann::json params = nlohmann::json::object();
+    if (type == "svm" && !svm_solver.empty()) params["solver"] = svm_solver;
+    auto make = [&] { return std::unique_ptr<learn::Classifier>(new learn::Pipeline(names, spec, type, params)); };
     learn::FitOptions fo;
     const double p0 = process_cpu_seconds();
     const auto t0 = Clock::now();
@@ -105,7 +112,7 @@ int main(int argc, char** argv) {
     for (int r = 0; r < reps; ++r) sink = sink + m->probability(X.row(r % n).data());
     const double lat_us = std::chrono::duration<double, std::micro>(Clock::now() - t1).count() / reps;
     const double lat_cpu_us = (thread_cpu_seconds() - c1) * 1e6 / reps;
-    nlohmann::json row = {{"classifier", type}, {"cv_seconds", cv_s}, {"cv_cpu_seconds", cv_cpu_s}, {"accuracy", acc},
+    nlohmann::json row = {{"classifier", type}, {"params", params}, {"cv_seconds", cv_s}, {"cv_cpu_seconds", cv_cpu_s}, {"accuracy", acc},
                           {"latency_us", lat_us}, {"latency_cpu_us", lat_cpu_us}};
     if (type == "svm")
       row["support_vectors"] = dynamic_cast<const learn::SvmClassifier&>(dynamic_cast<learn::Pipeline&>(*m).classifier())

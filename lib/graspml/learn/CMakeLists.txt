@@ -6,4 +6,4 @@ target_link_libraries(graspml_learn PRIVATE ${LIBSVM_LIBRARY} ${OpenCV_LIBS})
 # The dense SVM evaluator reproduces libsvm's distance sums operation by
 # operation, and the k-NN scan must give the same distances in every CPU clone
 # of its loop; a fused multiply-add would round differently (svm.cpp, knn.cpp).
-set_source_files_properties(svm.cpp knn.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+set_source_files_properties(svm.cpp svm_solver.cpp knn.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

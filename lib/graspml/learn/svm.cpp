@@ -14,6 +14,7 @@
 #include "graspml/learn/blob.hpp"
 #include "graspml/learn/cross_validation.hpp"
 #include "graspml/learn/params.hpp"
+#include "graspml/learn/svm_solver.hpp"
 #include "graspml/util/error.hpp"
 #include "graspml/util/parallel.hpp"
 
@@ -106,6 +107,10 @@ SvmClassifier::SvmClassifier(const nlohmann::json& p) : params_(p), impl_(std::m
   // with a private rand() (thread-safe, same result); "libsvm" leaves it to
   // svm_train under a process-wide lock (the reference in the unit tests).
   platt_cv_ = p.contains("platt_cv") ? param_choice(p, "svm", "platt_cv", {"own", "libsvm"}) : std::string("own");
+  // Optional: "own" trains with the SMO solver of svm_solver.cpp on the dense
+  // Gram matrix (libsvm 3.24's algorithm, bit-identical results), "libsvm"
+  // with libsvm's svm_train (the reference in the unit tests).
+  solver_ = p.contains("solver") ? param_choice(p, "svm", "solver", {"own", "libsvm"}) : std::string("own");
   prm.nr_weight = 0;
   prm.weight_label = nullptr;
   prm.weight = nullptr;
@@ -257,61 +262,95 @@ void sigmoid_train(int l, const double* dec, const double* labels, double& A, do
   }
 }
 
-// libsvm 3.24's svm_binary_svc_probability for the two-class problem `prob`
-// (its rows grouped by class, y = +1 for label[0], -1 for label[1], as
-// svm_train builds it): shuffle with rand(), five folds, each trained with
-// C = 1 and class weights Cp, Cn, decision values of the held-out fold, then
-// sigmoid_train. Done here only so that the shuffle uses a private generator:
-// libsvm's rand() is process-global, so it had to be trained under one lock and
-// folds could not train in parallel. Same operations in the same order, so A
-// and B equal libsvm's (unit test Svm.OwnPlattEqualsLibsvmPlatt).
-void binary_svc_probability(const svm_problem& prob, const svm_parameter& param, double Cp, double Cn, unsigned seed,
-                            double& probA, double& probB) {
-  const int l = prob.l, nr_fold = 5;
+// libsvm 3.24's svm_binary_svc_probability for a two-class problem of l
+// samples with labels y (+1 for label[0], -1 for label[1], rows grouped by
+// class as svm_train builds it): shuffle with rand(), five folds, each trained
+// with C = 1 and class weights Cp, Cn (train_fold), decision values of the
+// held-out fold, then sigmoid_train. Done here only so that the shuffle uses a
+// private generator: libsvm's rand() is process-global, so it had to be
+// trained under one lock and folds could not train in parallel. Same
+// operations in the same order, so A and B equal libsvm's (unit test
+// Svm.OwnPlattEqualsLibsvmPlatt). train_fold(train, heldout, dec) trains on the
+// problem positions `train` and writes the decision value of each position in
+// `heldout` (already multiplied by the fold model's label[0], as libsvm) to
+// dec[position].
+template <class TrainFold>
+void platt_probability(int l, const double* y, unsigned seed, TrainFold&& train_fold, double& probA, double& probB) {
+  const int nr_fold = 5;
   std::vector<int> perm(l);
   std::vector<double> dec(l);
   GlibcRand rnd(seed);
   for (int i = 0; i < l; ++i) perm[i] = i;
   for (int i = 0; i < l; ++i) std::swap(perm[i], perm[i + rnd() % (l - i)]);
+  std::vector<int> train, heldout;
   for (int f = 0; f < nr_fold; ++f) {
     const int begin = f * l / nr_fold, end = (f + 1) * l / nr_fold;
-    svm_problem sub{};
-    std::vector<svm_node*> sx;
-    std::vector<double> sy;
-    for (int j = 0; j < l; ++j) {
-      if (j >= begin && j < end) continue;
-      sx.push_back(prob.x[perm[j]]);
-      sy.push_back(prob.y[perm[j]]);
-    }
-    sub.l = static_cast<int>(sx.size());
-    sub.x = sx.data();
-    sub.y = sy.data();
+    train.clear();
+    heldout.assign(perm.begin() + begin, perm.begin() + end);
+    for (int j = 0; j < l; ++j)
+      if (j < begin || j >= end) train.push_back(perm[j]);
     int p_count = 0, n_count = 0;
-    for (double v : sy) (v > 0 ? p_count : n_count)++;
+    for (int t : train) (y[t] > 0 ? p_count : n_count)++;
     if (p_count == 0 && n_count == 0) {
-      for (int j = begin; j < end; ++j) dec[perm[j]] = 0;
+      for (int t : heldout) dec[t] = 0;
     } else if (p_count > 0 && n_count == 0) {
-      for (int j = begin; j < end; ++j) dec[perm[j]] = 1;
+      for (int t : heldout) dec[t] = 1;
     } else if (p_count == 0 && n_count > 0) {
-      for (int j = begin; j < end; ++j) dec[perm[j]] = -1;
+      for (int t : heldout) dec[t] = -1;
     } else {
-      svm_parameter sp = param;
-      sp.probability = 0;
-      sp.C = 1.0;
-      int wl[2] = {+1, -1};
-      double w[2] = {Cp, Cn};
-      sp.nr_weight = 2;
-      sp.weight_label = wl;
-      sp.weight = w;
-      svm_model* sm = svm_train(&sub, &sp);
-      for (int j = begin; j < end; ++j) {
-        svm_predict_values(sm, prob.x[perm[j]], &dec[perm[j]]);
-        dec[perm[j]] *= sm->label[0];  // +1/-1 order, as libsvm
-      }
-      svm_free_and_destroy_model(&sm);
+      train_fold(train, heldout, dec);
     }
   }
-  sigmoid_train(l, dec.data(), prob.y, probA, probB);
+  sigmoid_train(l, dec.data(), y, probA, probB);
+}
+
+// The fold trainings through libsvm (svm_train on the sub-problem).
+void binary_svc_probability(const svm_problem& prob, const svm_parameter& param, double Cp, double Cn, unsigned seed,
+                            double& probA, double& probB) {
+  auto fold = [&](const std::vector<int>& train, const std::vector<int>& heldout, std::vector<double>& dec) {
+    std::vector<svm_node*> sx;
+    std::vector<double> sy;
+    for (int t : train) {
+      sx.push_back(prob.x[t]);
+      sy.push_back(prob.y[t]);
+    }
+    svm_problem sub{static_cast<int>(sx.size()), sy.data(), sx.data()};
+    svm_parameter sp = param;
+    sp.probability = 0;
+    sp.C = 1.0;
+    int wl[2] = {+1, -1};
+    double w[2] = {Cp, Cn};
+    sp.nr_weight = 2;
+    sp.weight_label = wl;
+    sp.weight = w;
+    svm_model* sm = svm_train(&sub, &sp);
+    for (int t : heldout) {
+      svm_predict_values(sm, prob.x[t], &dec[t]);
+      dec[t] *= sm->label[0];  // +1/-1 order, as libsvm
+    }
+    svm_free_and_destroy_model(&sm);
+  };
+  platt_probability(prob.l, prob.y, seed, fold, probA, probB);
+}
+
+// The same fold trainings through the own solver (svm_solver.cpp) on the
+// dense Gram matrix g; rows[t] is the Gram row of problem position t.
+void binary_svc_probability(const smo::Gram& g, const int* rows, const double* y, int l, const svm_parameter& param,
+                            double Cp, double Cn, unsigned seed, double& probA, double& probB) {
+  auto fold = [&](const std::vector<int>& train, const std::vector<int>& heldout, std::vector<double>& dec) {
+    std::vector<int> sr;
+    std::vector<double> sy;
+    for (int t : train) {
+      sr.push_back(rows[t]);
+      sy.push_back(y[t]);
+    }
+    const int wl[2] = {+1, -1};
+    const double w[2] = {Cp, Cn};
+    const smo::BinaryModel sm = smo::train_binary(g, sr.data(), sy.data(), static_cast<int>(sr.size()), 1.0, 2, wl, w,
+                                                  param.eps, param.shrinking != 0);
+    for (int t : heldout) dec[t] = sm.decision(g, rows[t]) * sm.label[0];
+  };
+  platt_probability(l, y, seed, fold, probA, probB);
 }
 
 // Storage of the precomputed problem. libsvm reads K(i, j) as
@@ -321,55 +360,79 @@ void binary_svc_probability(const svm_problem& prob, const svm_parameter& param,
 // allows them on request (madvise) remove most of them.
 // The buffer is kept per thread and reused by the next training that fits in
 // it: a fresh one costs the kernel's zeroing of every page (≈ 15 % of a fit).
-struct NodeBuffer {
-  svm_node* data = nullptr;
-  std::size_t capacity = 0;  // nodes
-  NodeBuffer() = default;
-  NodeBuffer(const NodeBuffer&) = delete;
-  NodeBuffer& operator=(const NodeBuffer&) = delete;
-  ~NodeBuffer() { std::free(data); }
+template <class T>
+struct HugeBuffer {
+  T* data = nullptr;
+  std::size_t capacity = 0;  // elements
+  HugeBuffer() = default;
+  HugeBuffer(const HugeBuffer&) = delete;
+  HugeBuffer& operator=(const HugeBuffer&) = delete;
+  ~HugeBuffer() { std::free(data); }
   void allocate(std::size_t count) {
     if (count <= capacity) return;
     std::free(data);
     data = nullptr;
     capacity = 0;
     constexpr std::size_t huge = std::size_t{2} << 20;
-    const std::size_t bytes = (count * sizeof(svm_node) + huge - 1) / huge * huge;
-    data = static_cast<svm_node*>(std::aligned_alloc(huge, bytes));
+    const std::size_t bytes = (count * sizeof(T) + huge - 1) / huge * huge;
+    data = static_cast<T*>(std::aligned_alloc(huge, bytes));
     if (!data) throw std::bad_alloc();
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
     madvise(data, bytes, MADV_HUGEPAGE);  // advice only: without THP it is ignored
 #endif
-    capacity = bytes / sizeof(svm_node);
+    capacity = bytes / sizeof(T);
   }
 };
+using NodeBuffer = HugeBuffer<svm_node>;
 
-// The RBF Gram matrix of X (n x d) as libsvm's PRECOMPUTED problem: row i is
-// {0: i + 1 (the sample's serial number), 1..n: K(x_i, x_j), -1}. The kernel is
-// exp(-γ (|x_i|² + |x_j|² - 2 x_i·x_j)), the formula libsvm's own training
-// kernel (Kernel::kernel_rbf) uses, with the dot products from one Eigen
-// matrix product per block of rows instead of libsvm's sparse merge loop.
-void gram_nodes(const Matrix& X, double gamma, NodeBuffer& nodes) {
+// The RBF Gram matrix of X (n x d) row by row: row(i, k) receives
+// k[j] = K(x_i, x_j), j = 0..n. The kernel is exp(-γ (|x_i|² + |x_j|² - 2 x_i·x_j)),
+// the formula libsvm's own training kernel (Kernel::kernel_rbf) uses, with the
+// dot products from one Eigen matrix product per block of rows instead of
+// libsvm's sparse merge loop. Both solvers' matrices come from this one
+// function, so they hold the same values.
+template <class Row>
+void gram_rows(const Matrix& X, double gamma, Row&& row) {
   const Eigen::Index n = X.rows();
   using MatD = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const MatD Xd = X.cast<double>();
   const Eigen::VectorXd sq = Xd.rowwise().squaredNorm();
-  const std::size_t stride = static_cast<std::size_t>(n) + 2;
-  nodes.allocate(stride * static_cast<std::size_t>(n));
   const Eigen::Index block = 256;
   MatD G;
+  Eigen::ArrayXd k(n);
   for (Eigen::Index b = 0; b < n; b += block) {
     const Eigen::Index m = std::min(block, n - b);
     G.noalias() = Xd.middleRows(b, m) * Xd.transpose();
     for (Eigen::Index r = 0; r < m; ++r) {
       const Eigen::Index i = b + r;
-      svm_node* row = nodes.data + static_cast<std::size_t>(i) * stride;
-      row[0] = {0, static_cast<double>(i + 1)};
-      auto k = (-gamma * ((sq[i] + sq.array()).transpose() - 2 * G.row(r).array())).exp().eval();
-      for (Eigen::Index j = 0; j < n; ++j) row[j + 1] = {static_cast<int>(j + 1), k[j]};
-      row[n + 1] = {-1, 0.0};
+      k = (-gamma * ((sq[i] + sq.array()).transpose() - 2 * G.row(r).array())).exp();
+      row(i, k);
     }
   }
+}
+
+// ... as libsvm's PRECOMPUTED problem: row i is {0: i + 1 (the sample's serial
+// number), 1..n: K(x_i, x_j), -1}.
+void gram_nodes(const Matrix& X, double gamma, NodeBuffer& nodes) {
+  const Eigen::Index n = X.rows();
+  const std::size_t stride = static_cast<std::size_t>(n) + 2;
+  nodes.allocate(stride * static_cast<std::size_t>(n));
+  gram_rows(X, gamma, [&](Eigen::Index i, const Eigen::ArrayXd& k) {
+    svm_node* row = nodes.data + static_cast<std::size_t>(i) * stride;
+    row[0] = {0, static_cast<double>(i + 1)};
+    for (Eigen::Index j = 0; j < n; ++j) row[j + 1] = {static_cast<int>(j + 1), k[j]};
+    row[n + 1] = {-1, 0.0};
+  });
+}
+
+// ... as a dense row-major n x n matrix for the own solver (8 bytes a value,
+// half of the node form's 16).
+void gram_dense(const Matrix& X, double gamma, HugeBuffer<double>& K) {
+  const Eigen::Index n = X.rows();
+  K.allocate(static_cast<std::size_t>(n) * static_cast<std::size_t>(n));
+  gram_rows(X, gamma, [&](Eigen::Index i, const Eigen::ArrayXd& k) {
+    std::copy(k.data(), k.data() + n, K.data + static_cast<std::size_t>(i) * static_cast<std::size_t>(n));
+  });
 }
 }  // namespace
 
@@ -383,6 +446,76 @@ void SvmClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const F
   // Handing it the Gram matrix once (PRECOMPUTED) leaves the SMO solver and
   // Platt's fit untouched and costs one Eigen product; within the memory budget
   // only (n² nodes of 16 bytes). Benchmark in docs/classifiers.md.
+  int wl[2] = {0, 1};
+  double w[2] = {opt.class_weight[0], opt.class_weight[1]};
+  if (w[0] != 1.0 || w[1] != 1.0) {
+    prm.nr_weight = 2;
+    prm.weight_label = wl;
+    prm.weight = w;
+  }
+  const auto seed = static_cast<unsigned>(opt.seed ^ (opt.seed >> 32));
+  // The own solver (svm_solver.cpp): libsvm's SMO on the dense Gram matrix
+  // (n² doubles) instead of libsvm's row cache, which reads every kernel value
+  // through x[i][x[j][0].value] (a cache miss per value) and page-faults its
+  // rows in. Same alphas, rho, Platt A and B (unit tests SvmSolver.*).
+  const double dense_mb = 8.0 * n * static_cast<double>(n) / (1024.0 * 1024.0);
+  // Within the kernel_matrix_mb budget only; platt_cv "libsvm" (svm_train's
+  // own Platt estimate with the global rand()) needs libsvm's svm_train.
+  const bool own_platt_possible = !prm.probability || (kPrivateRand && platt_cv_ == "own");
+  if (solver_ == "own" && kernel_matrix_mb_ > 0 && dense_mb <= kernel_matrix_mb_ && own_platt_possible) {
+    thread_local HugeBuffer<double> K;
+    gram_dense(X, prm.gamma, K);
+    const smo::Gram g{K.data, static_cast<std::size_t>(n)};
+    std::vector<double> ys(n);
+    std::vector<int> rows(n);
+    for (int i = 0; i < n; ++i) {
+      ys[i] = y[i];
+      rows[i] = i;
+    }
+    double probA = 0, probB = 0;
+    if (prm.probability) {
+      // svm_train's order: Platt's estimate on the class-grouped problem
+      // (label[0] = the class of the first sample), then the final model.
+      const double first = ys[0];
+      std::vector<int> gr;
+      std::vector<double> gy;
+      for (int pass = 0; pass < 2; ++pass)
+        for (int i = 0; i < n; ++i)
+          if ((ys[i] == first) == (pass == 0)) {
+            gr.push_back(i);
+            gy.push_back(pass == 0 ? +1.0 : -1.0);
+          }
+      auto weighted_c = [&](double label) {
+        for (int k = 0; k < prm.nr_weight; ++k)
+          if (prm.weight_label[k] == static_cast<int>(label)) return prm.C * prm.weight[k];
+        return prm.C;
+      };
+      binary_svc_probability(g, gr.data(), gy.data(), n, prm, weighted_c(first), weighted_c(1 - first), seed, probA,
+                             probB);
+    }
+    const smo::BinaryModel m = smo::train_binary(g, rows.data(), ys.data(), n, prm.C, prm.nr_weight, prm.weight_label,
+                                                 prm.weight, prm.eps, prm.shrinking != 0);
+    Impl& s = *impl_;
+    s.d = d;
+    s.label = {m.label[0], m.label[1]};
+    s.nSV = {m.nSV[0], m.nSV[1]};
+    s.rho = {m.rho};
+    s.coef = m.coef;
+    s.probA.clear();
+    s.probB.clear();
+    if (prm.probability) {
+      s.probA = {probA};
+      s.probB = {probB};
+    }
+    s.nodes.resize(m.sv.size() * static_cast<std::size_t>(d + 1));
+    for (std::size_t i = 0; i < m.sv.size(); ++i) {
+      svm_node* r = s.nodes.data() + i * static_cast<std::size_t>(d + 1);
+      for (int j = 0; j < d; ++j) r[j] = {j + 1, static_cast<double>(X(m.sv[i], j))};
+      r[d] = {-1, 0.0};
+    }
+    s.link();
+    return;
+  }
   const double gram_mb = 16.0 * (static_cast<double>(n) + 2) * n / (1024.0 * 1024.0);
   const bool precomputed = kernel_matrix_mb_ > 0 && gram_mb <= kernel_matrix_mb_;
   std::vector<svm_node> xs;
@@ -404,17 +537,9 @@ void SvmClassifier::fit_impl(const Matrix& X, const std::vector<int>& y, const F
   }
   for (int i = 0; i < n; ++i) ys[i] = y[i];
   svm_problem prob{n, ys.data(), rows.data()};
-  int wl[2] = {0, 1};
-  double w[2] = {opt.class_weight[0], opt.class_weight[1]};
-  if (w[0] != 1.0 || w[1] != 1.0) {
-    prm.nr_weight = 2;
-    prm.weight_label = wl;
-    prm.weight = w;
-  }
   if (const char* err = svm_check_parameter(&prob, &prm)) throw UsageError(std::string("svm: ") + err);
   static std::once_flag quiet;
   std::call_once(quiet, [] { svm_set_print_string_function(&silent_print); });
-  const auto seed = static_cast<unsigned>(opt.seed ^ (opt.seed >> 32));
   svm_model* m = nullptr;
   double probA = 0, probB = 0;
   const bool own_platt = prm.probability && kPrivateRand && platt_cv_ == "own";

@@ -16,7 +16,8 @@ class SvmClassifier : public Classifier {
   /// params: C > 0, gamma > 0, probability (bool), eps > 0, cache_mb > 0,
   /// shrinking (bool), kernel_matrix_mb >= 0 (optional; training hands libsvm
   /// the precomputed Gram matrix when it fits in this many MB), platt_cv
-  /// own|libsvm (optional; see svm.cpp), grid {...}
+  /// own|libsvm (optional; see svm.cpp), solver own|libsvm (optional; "own":
+  /// libsvm's SMO on the dense Gram matrix, svm_solver.hpp), grid {...}
   /// (used by grid_search only). UsageError otherwise.
   explicit SvmClassifier(const nlohmann::json& params);
   ~SvmClassifier() override;
@@ -58,6 +59,7 @@ class SvmClassifier : public Classifier {
   nlohmann::json params_;
   double kernel_matrix_mb_ = 1536;
   std::string platt_cv_ = "own";
+  std::string solver_ = "own";
   std::unique_ptr<Impl> impl_;
 };
 
