@@ -137,6 +137,24 @@ TEST(SvmSolver, UnequalPlattFoldsEqualLibsvm) {
   expect_identical(noisy(17, 3, 8), {{"C", 1.0}, {"gamma", 0.5}}, fo, "n = 17");
 }
 
+TEST(SvmSolver, TiesBreakLikeLibsvm) {
+  // Duplicated samples on a coarse grid: equal kernel rows give exactly equal
+  // gradients and second-order gains, so the working-set selection meets
+  // ties, which libsvm breaks towards the last index (>= and <=).
+  util::Rng rng(12);
+  Data d{Matrix(600, 3), std::vector<int>(600)};
+  for (int i = 0; i < 300; ++i) {
+    for (int j = 0; j < 3; ++j) d.X(i, j) = static_cast<float>(std::round(rng.normal(0, 1) * 2) / 2);
+    d.y[i] = d.X(i, 0) + d.X(i, 1) * d.X(i, 2) + rng.normal(0, 0.5) > 0 ? 1 : 0;
+  }
+  for (int i = 300; i < 600; ++i) {
+    d.X.row(i) = d.X.row(i - 300);
+    d.y[i] = d.y[i - 300];
+  }
+  expect_identical(d, {{"C", 3.0}, {"gamma", 0.5}}, {}, "ties");
+  expect_identical(d, {{"C", 3.0}, {"gamma", 0.5}, {"shrinking", false}, {"probability", false}}, {}, "ties, no shrinking");
+}
+
 TEST(SvmSolver, ShrinkingIsExercisedAndEqualsLibsvm) {
   // With more iterations than min(l, 1000) shrinking runs, removes bounded
   // variables, and later unshrinks (reconstruct_gradient). Overlapping blobs
