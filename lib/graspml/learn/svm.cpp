@@ -385,29 +385,41 @@ struct HugeBuffer {
 };
 using NodeBuffer = HugeBuffer<svm_node>;
 
-// The RBF Gram matrix of X (n x d) row by row: row(i, k) receives
-// k[j] = K(x_i, x_j), j = 0..n. The kernel is exp(-γ (|x_i|² + |x_j|² - 2 x_i·x_j)),
-// the formula libsvm's own training kernel (Kernel::kernel_rbf) uses, with the
-// dot products from one Eigen matrix product per block of rows instead of
-// libsvm's sparse merge loop. Both solvers' matrices come from this one
-// function, so they hold the same values.
-template <class Row>
-void gram_rows(const Matrix& X, double gamma, Row&& row) {
+// The RBF Gram matrix of X (n x d): at(i, j) = K(x_i, x_j) for all i, j. The
+// kernel is exp(-γ (|x_i|² + |x_j|² - 2 x_i·x_j)), the formula libsvm's own
+// training kernel (Kernel::kernel_rbf) uses, with the dot products from one
+// Eigen matrix product per block of rows instead of libsvm's sparse merge
+// loop. K is symmetric: each block of rows is computed from its diagonal on
+// (columns j >= the block's first row), the rest copied from the transposed
+// entries, in tiles (a column-wise copy would miss the cache on every value).
+// Both solvers' matrices come from this one function, so they hold the same
+// values; where the product's rounding is not symmetric inside a diagonal
+// block, both read row i as libsvm's kernel_precomputed does.
+template <class At>
+void gram_fill(const Matrix& X, double gamma, At&& at) {
   const Eigen::Index n = X.rows();
   using MatD = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const MatD Xd = X.cast<double>();
   const Eigen::VectorXd sq = Xd.rowwise().squaredNorm();
   const Eigen::Index block = 256;
   MatD G;
-  Eigen::ArrayXd k(n);
+  Eigen::ArrayXd k;
   for (Eigen::Index b = 0; b < n; b += block) {
-    const Eigen::Index m = std::min(block, n - b);
-    G.noalias() = Xd.middleRows(b, m) * Xd.transpose();
+    const Eigen::Index m = std::min(block, n - b), w = n - b;
+    G.noalias() = Xd.middleRows(b, m) * Xd.middleRows(b, w).transpose();
     for (Eigen::Index r = 0; r < m; ++r) {
       const Eigen::Index i = b + r;
-      k = (-gamma * ((sq[i] + sq.array()).transpose() - 2 * G.row(r).array())).exp();
-      row(i, k);
+      k = (-gamma * ((sq[i] + sq.segment(b, w).array()).transpose() - 2 * G.row(r).array())).exp();
+      for (Eigen::Index j = 0; j < w; ++j) at(i, b + j) = k[j];
     }
+  }
+  const Eigen::Index tile = 64;
+  for (Eigen::Index b = block; b < n; b += block) {
+    const Eigen::Index end = std::min(b + block, n);
+    for (Eigen::Index i0 = b; i0 < end; i0 += tile)
+      for (Eigen::Index j0 = 0; j0 < b; j0 += tile)
+        for (Eigen::Index i = i0; i < std::min(i0 + tile, end); ++i)
+          for (Eigen::Index j = j0; j < std::min(j0 + tile, b); ++j) at(i, j) = at(j, i);
   }
 }
 
@@ -417,11 +429,14 @@ void gram_nodes(const Matrix& X, double gamma, NodeBuffer& nodes) {
   const Eigen::Index n = X.rows();
   const std::size_t stride = static_cast<std::size_t>(n) + 2;
   nodes.allocate(stride * static_cast<std::size_t>(n));
-  gram_rows(X, gamma, [&](Eigen::Index i, const Eigen::ArrayXd& k) {
+  for (Eigen::Index i = 0; i < n; ++i) {
     svm_node* row = nodes.data + static_cast<std::size_t>(i) * stride;
     row[0] = {0, static_cast<double>(i + 1)};
-    for (Eigen::Index j = 0; j < n; ++j) row[j + 1] = {static_cast<int>(j + 1), k[j]};
+    for (Eigen::Index j = 0; j < n; ++j) row[j + 1].index = static_cast<int>(j + 1);
     row[n + 1] = {-1, 0.0};
+  }
+  gram_fill(X, gamma, [&](Eigen::Index i, Eigen::Index j) -> double& {
+    return nodes.data[static_cast<std::size_t>(i) * stride + static_cast<std::size_t>(j) + 1].value;
   });
 }
 
@@ -430,8 +445,8 @@ void gram_nodes(const Matrix& X, double gamma, NodeBuffer& nodes) {
 void gram_dense(const Matrix& X, double gamma, HugeBuffer<double>& K) {
   const Eigen::Index n = X.rows();
   K.allocate(static_cast<std::size_t>(n) * static_cast<std::size_t>(n));
-  gram_rows(X, gamma, [&](Eigen::Index i, const Eigen::ArrayXd& k) {
-    std::copy(k.data(), k.data() + n, K.data + static_cast<std::size_t>(i) * static_cast<std::size_t>(n));
+  gram_fill(X, gamma, [&](Eigen::Index i, Eigen::Index j) -> double& {
+    return K.data[static_cast<std::size_t>(i) * static_cast<std::size_t>(n) + static_cast<std::size_t>(j)];
   });
 }
 }  // namespace
