@@ -118,11 +118,18 @@ def run_sklearn(X, y, folds, types):
         make = sklearn_models()[name]
         load0 = os.getloadavg()[0]
         t0, p0 = time.perf_counter(), time.process_time()
-        correct = 0
+        correct = correct_sign = 0
         for k in range(10):
             tr, te = folds != k, folds == k
             m = make().fit(X[tr], y[tr])
-            correct += int((m.predict(X[te]) == y[te]).sum())
+            pred = m.predict(X[te])
+            if name == "svm":
+                # The label of svm-predict -b 1 and of grasp-ml: the class of
+                # larger Platt probability (SVC.predict takes the sign of the
+                # decision value instead, kept as accuracy_sign_rule).
+                correct_sign += int((pred == y[te]).sum())
+                pred = m.predict_proba(X[te]).argmax(axis=1)
+            correct += int((pred == y[te]).sum())
         cv = time.perf_counter() - t0
         cv_cpu = time.process_time() - p0
         m = make().fit(X, y)
@@ -132,7 +139,8 @@ def run_sklearn(X, y, folds, types):
             m.predict_proba(X[r:r + 1])
         lat = (time.perf_counter() - t1) / reps * 1e6
         lat_cpu = (time.thread_time() - c1) / reps * 1e6
-        out.append({"classifier": name, "cv_seconds": cv, "cv_cpu_seconds": cv_cpu, "accuracy": 100.0 * correct / len(y), "latency_us": lat,
+        out.append({"classifier": name, "cv_seconds": cv, "cv_cpu_seconds": cv_cpu, "accuracy": 100.0 * correct / len(y),
+                    **({"accuracy_sign_rule": 100.0 * correct_sign / len(y)} if name == "svm" else {}), "latency_us": lat,
                     "latency_cpu_us": lat_cpu, "load": [load0, os.getloadavg()[0]], "when": time.strftime("%Y-%m-%d %H:%M", time.gmtime())})
         print(f"sklearn {name}: cv {cv:.2f} s ({cv_cpu:.2f} s CPU), accuracy {out[-1]['accuracy']:.2f} %, latency {lat:.1f} us",
               file=sys.stderr)
