@@ -73,13 +73,17 @@ void projected_distances(const double* zt, std::size_t n, int r, const double* p
 
 // Keeps the k smallest (distance, index) pairs seen, sorted; a tie in distance
 // goes to the smaller index, whatever order the pairs arrive in.
+template <class Distance>
 struct KSmallest {
   std::size_t k, found = 0;
-  float* dist;
+  Distance* dist;
   std::uint32_t* idx;
   bool full() const { return found == k; }
-  void offer(float di, std::uint32_t i) {
-    if (full() && !(di < dist[k - 1] || (di == dist[k - 1] && i < idx[k - 1]))) return;
+  void offer(Distance di, std::uint32_t i) {
+    if (full()) {
+      if (!(di <= dist[k - 1])) return;  // the common case first (and NaN)
+      if (di == dist[k - 1] && i >= idx[k - 1]) return;
+    }
     std::size_t pos = full() ? k - 1 : found++;
     while (pos > 0 && (dist[pos - 1] > di || (dist[pos - 1] == di && idx[pos - 1] > i))) {
       dist[pos] = dist[pos - 1];
@@ -226,19 +230,9 @@ std::size_t KnnClassifier::find_neighbours(const float* x, float* dist, std::uin
     thread_local std::vector<float> d2;
     d2.resize(n);
     squared_distances(xt_.data(), n, static_cast<int>(X_.cols()), x, d2.data());
-    found = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const float di = d2[i];
-      if (found == static_cast<std::size_t>(k) && !(di < dist[found - 1])) continue;
-      std::size_t pos = found < static_cast<std::size_t>(k) ? found++ : found - 1;
-      while (pos > 0 && dist[pos - 1] > di) {
-        dist[pos] = dist[pos - 1];
-        idx[pos] = idx[pos - 1];
-        --pos;
-      }
-      dist[pos] = di;
-      idx[pos] = static_cast<std::uint32_t>(i);
-    }
+    KSmallest<float> best{static_cast<std::size_t>(k), 0, dist, idx};
+    for (std::size_t i = 0; i < n; ++i) best.offer(d2[i], static_cast<std::uint32_t>(i));
+    found = best.found;
   }
   return found;
 }
@@ -276,26 +270,17 @@ std::size_t KnnClassifier::bounded_neighbours(const float* x, float* dist, std::
   }
   thread_local std::vector<double> lb;
   thread_local std::vector<std::uint32_t> first;
+  thread_local std::vector<double> firstlb;
   lb.resize(n);
   projected_distances(zt_.data(), n, r, p, lb.data());
   constexpr double kMargin = 1.0 - 1e-4;
   // Pass 1: the k smallest bounds (ties to the smaller index).
-  first.assign(k, 0);
-  std::vector<double> firstlb(k, 0.0);
-  std::size_t nf = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double b = lb[i];
-    if (nf == k && !(b < firstlb[k - 1])) continue;
-    std::size_t pos = nf < k ? nf++ : k - 1;
-    while (pos > 0 && firstlb[pos - 1] > b) {
-      firstlb[pos] = firstlb[pos - 1];
-      first[pos] = first[pos - 1];
-      --pos;
-    }
-    firstlb[pos] = b;
-    first[pos] = static_cast<std::uint32_t>(i);
-  }
-  KSmallest best{k, 0, dist, idx};
+  first.resize(k);
+  firstlb.resize(k);
+  KSmallest<double> smallest_bounds{k, 0, firstlb.data(), first.data()};
+  for (std::size_t i = 0; i < n; ++i) smallest_bounds.offer(lb[i], static_cast<std::uint32_t>(i));
+  const std::size_t nf = smallest_bounds.found;
+  KSmallest<float> best{k, 0, dist, idx};
   for (std::size_t a = 0; a < nf; ++a)
     best.offer(squared_distance(X_.data() + static_cast<std::size_t>(first[a]) * d, x, d), first[a]);
   // Pass 2: every other sample the bound cannot exclude.
