@@ -145,6 +145,7 @@ struct SimDriver::Impl {
   double inertia0[3] = {0, 0, 0};
   // protocol
   double dt = 0.002;
+  bool touch_every_step = false;  // sim.touch_every_step (see bind())
 
   void bind() {
     auto id = [&](mjtObj type, const std::string& n) {
@@ -198,6 +199,25 @@ struct SimDriver::Impl {
     mass0 = base->body_mass[b_obj];
     for (int k = 0; k < 3; ++k) inertia0[k] = base->body_inertia[3 * b_obj + k];
     dt = m->opt.timestep;
+    // MuJoCo's touch pass costs each of the 168-234 taxel sensors a scan of
+    // every contact on its finger body; run on every physics step it was a
+    // quarter of a pjg grasp's CPU time, yet the taxels are read only at the
+    // recording rate. So mj_step skips sensors and read_touch() computes them
+    // when a sample is taken: after mj_step, d->contact, d->efc_force and the
+    // site frames still hold the state the step started from, which is what
+    // mj_step's own sensor pass would have read, so the readings are the same
+    // bits (test SimPjg/Sim3f LazyTouchEqualsTouchOnEveryStep; the switch is
+    // sim.touch_every_step).
+    touch_every_step = cfg.at("sim").value("touch_every_step", false);
+    if (!touch_every_step) m->opt.disableflags |= mjDSBL_SENSOR;
+  }
+
+  /// The touch sensors' values for the state the last mj_step started from.
+  void read_touch() {
+    if (touch_every_step) return;
+    m->opt.disableflags &= ~mjDSBL_SENSOR;
+    mj_sensorAcc(m.get(), d.get());
+    m->opt.disableflags |= mjDSBL_SENSOR;
   }
 };
 
@@ -526,6 +546,7 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
   std::vector<float> jv(I.spec.joints.size());
   double t_rec = 0;
   auto take_sample = [&] {
+    I.read_touch();
     for (std::size_t s = 0; s < frames.size(); ++s) {
       const double full = I.spec.sensors[s].full_scale > 0 ? I.spec.sensors[s].full_scale : 1e30;
       const double gain = (I.spec.sensors[s].full_scale > 0 ? full / fs_force : 1.0) * gain_drift;
@@ -600,6 +621,7 @@ TrialOutcome SimDriver::run(std::size_t index, const TrialParams& p) {
   recording = false;
   // What the hand feels at the end of closing, for diagnostics and tests.
   out.force_image.resize(frames.size());
+  I.read_touch();
   for (std::size_t s = 0; s < frames.size(); ++s) {
     out.force_image[s].resize(frames[s].size());
     for (std::size_t k = 0; k < frames[s].size(); ++k) {

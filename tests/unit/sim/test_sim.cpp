@@ -287,3 +287,38 @@ TEST(Sim3f, TopGraspIsRaisedUntilTheFingertipsClearTheTable) {
     }
   }
 }
+
+// mj_step skips MuJoCo's sensor pass and the driver computes the touch
+// sensors only for the samples it records (sim_driver.cpp, bind()). The
+// readings must be the bits that a touch pass on every physics step gives.
+void expect_lazy_touch_equals_every_step(sim::SimOptions o, std::size_t grasps) {
+  o.sets.push_back("protocol.rotate_axes=[]");
+  sim::SimDriver lazy(o);
+  o.sets.push_back("sim.touch_every_step=true");
+  sim::SimDriver every(o);
+  double loaded = 0;
+  for (std::size_t i = 0; i < grasps; ++i) {
+    auto p = lazy.sample(i);
+    auto a = lazy.run(i, p), b = every.run(i, p);
+    ASSERT_EQ(a.result.status, hw::GraspStatus::Recorded) << a.result.error;
+    ASSERT_EQ(b.result.status, hw::GraspStatus::Recorded) << b.result.error;
+    EXPECT_TRUE(a.result.sequence == b.result.sequence) << "grasp " << i;
+    EXPECT_EQ(a.force_image, b.force_image) << "grasp " << i;
+    EXPECT_EQ(a.shift, b.shift);
+    for (const auto& pad : a.force_image)
+      for (double f : pad) loaded += f;
+  }
+  EXPECT_GT(loaded, 0.0) << "no taxel was loaded: the comparison would be vacuous";
+}
+
+TEST(SimPjg, LazyTouchEqualsTouchOnEveryStep) { expect_lazy_touch_equals_every_step(box_options(), 3); }
+
+TEST(Sim3f, LazyTouchEqualsTouchOnEveryStep) {
+  sim::SimOptions o;
+  o.hand = "3f";
+  o.object = "bottle";
+  o.strategy = "spherical";
+  o.seed = 4;
+  o.sets = {"hand.proximal_sensors=true"};
+  expect_lazy_touch_equals_every_step(o, 2);
+}
