@@ -56,19 +56,7 @@ std::uint64_t string_hash(const std::string& s) {
   return h.h;
 }
 
-std::vector<std::string> split_list(const std::string& s, char sep = ',') {
-  std::vector<std::string> out;
-  std::string item;
-  for (std::size_t i = 0; i <= s.size(); ++i) {
-    if (i == s.size() || s[i] == sep) {
-      if (!item.empty()) out.push_back(item);
-      item.clear();
-    } else if (s[i] != ' ') {
-      item += s[i];
-    }
-  }
-  return out;
-}
+using util::split_list;
 
 // ---------------------------------------------------------------- config
 

@@ -231,7 +231,7 @@ SearchResult search_filter(const std::vector<SequenceOutputs>& outputs, const Fi
 
 namespace {
 
-std::vector<std::string> split_list(const std::string& s) { return util::split_list(s); }
+using util::split_list;
 
 bool is_classifier_key(const std::string& set) {
   const auto dot = set.find('.');
