@@ -4,6 +4,10 @@ bin of grip force, mass, friction, pose offset and approach, from the extra
 JSON that `grasp-ml record` stores with every simulated grasp.
 
     scripts/record_stability_table.py data/*.h5 > table.md
+    scripts/record_stability_table.py --by-object FILE.h5 ...   # + per object and scale
+
+The first table is issue #3's label-balance check: on each hand and
+strategy both labels should occur in at least 25 % of the grasps.
 """
 import json
 import sys
@@ -28,7 +32,10 @@ def load(paths):
                 ang = max(ang, abs(st.get("tilt_deg", 0)) if isinstance(st.get("tilt_deg", 0), (int, float)) else 0)
                 if "elevation_deg" in st:
                     ang = st["elevation_deg"]
-                rows.append({"hand": hand, "strategy": s, "label": int(f["sequences/label"][i]),
+                o = f["sequences/object"][i]
+                o = o.decode() if isinstance(o, bytes) else o
+                rows.append({"hand": hand, "strategy": s, "object": o, "scale": e.get("scale", 1.0),
+                             "label": int(f["sequences/label"][i]),
                              "force": e["force"], "mass": e["mass"], "friction": e["friction"],
                              "slip ratio F/(mg/2mu)": e["force"] / (e["mass"] * 9.81 / (2 * e["friction"])),
                              "offset mm": 1000 * float(np.linalg.norm(off)), "approach angle deg": ang,
@@ -37,14 +44,25 @@ def load(paths):
 
 
 def main():
-    rows = load(sys.argv[1:])
-    groups = sorted({(r["hand"], r["strategy"]) for r in rows})
-    print("| hand | strategy | grasps | stable |")
-    print("|---|---|---|---|")
-    for g in groups:
-        sel = [r for r in rows if (r["hand"], r["strategy"]) == g]
-        print(f"| {g[0]} | {g[1]} | {len(sel)} | {100 * np.mean([r['label'] == 1 for r in sel]):.0f}% |")
-    print()
+    args = sys.argv[1:]
+    by_object = "--by-object" in args
+    rows = load([a for a in args if a != "--by-object"])
+
+    def balance_table(keys, names):
+        print("| " + " | ".join(names) + " | grasps | stable / unstable | stable | both ≥ 25 % |")
+        print("|" + "---|" * (len(names) + 4))
+        for g in sorted({tuple(r[k] for k in keys) for r in rows}, key=str):
+            sel = [r for r in rows if tuple(r[k] for k in keys) == g]
+            st = sum(r["label"] == 1 for r in sel)
+            un = sum(r["label"] == 0 for r in sel)
+            rate = st / len(sel)
+            ok = "yes" if min(st, un) >= 0.25 * len(sel) else "**no**"
+            print("| " + " | ".join(str(v) for v in g) + f" | {len(sel)} | {st} / {un} | {100 * rate:.0f}% | {ok} |")
+        print()
+
+    balance_table(["hand", "strategy"], ["hand", "strategy"])
+    if by_object:
+        balance_table(["hand", "strategy", "object", "scale"], ["hand", "strategy", "object", "scale"])
     print("Stable rate per quartile of each parameter (all grasps above):")
     print()
     keys = ["force", "mass", "friction", "slip ratio F/(mg/2mu)", "offset mm", "approach angle deg", "unsensed contact"]
