@@ -54,9 +54,16 @@ if [ "$mode" = quick ]; then
   n_d=24; n_k=5; n_s=30; grid=4x4x6; plan_runs=6; curve_sizes=12,24,48; folds=3
   # Table 5.1 in MuJoCo: pose grid per object, runs, pose particles.
   sim_grid=3x3x3; sim_runs=2; sim_particles=300
+  gp_eval_opts=()
 else
   n_d=300; n_k=60; n_s=300; grid=11x11x25; plan_runs=100; curve_sizes=50,100,150,200; folds=10
   sim_grid=7x7x7; sim_runs=100; sim_particles=1000
+  # Fig. 5.9 fits exact, FITC 33 % and FITC 5 % GPs to each of the eight
+  # outputs (7 joints + stability) of the 3,025-point grid. With
+  # configs/gp.json's 3 restarts x 200 evaluations that is hours of one core
+  # (an exact evaluation on 2,420 points is a 2,420^3 Cholesky); one run of
+  # 40 evaluations is docs/gp.md's full-grid RMSE protocol.
+  gp_eval_opts=(--restarts 1 --max-evaluations 40)
 fi
 # Objects of the MuJoCo Table 5.1: those whose sim:3f top grasps can hold in
 # the lift test (box and sphere never do, docs/plan.md).
@@ -229,7 +236,7 @@ step drift_same_session "${ev[@]}" --data "$S" --where session=S2 -f moments -c 
 # Chapter 5: Fig. 5.9 (exact vs FITC GP on the recorded grid), Fig. 5.5 (a 2-D
 # planning run), Table 5.1 and Fig. 5.10 (planning benchmark).
 step fig_5_9 "$gm" gp eval --data "$out/data/G1.h5" --inputs x,z,theta --outputs joints,stability --seed "$seed" \
-  --threads "$threads" -o "$out/fig_5_9" --json > /dev/null
+  "${gp_eval_opts[@]}" --threads "$threads" -o "$out/fig_5_9" --json > /dev/null
 step fig_5_5 "$gm" plan run --object rect6x2 --true-pose 0,-0.3,-15 --grasps 4 --seed "$seed" -o "$out/fig_5_5" --json \
   > "$out/fig_5_5.json"
 step table_5_1 "$gm" plan bench --runs "$plan_runs" --grasps 4 --objective both --seed "$seed" --threads "$threads" \
