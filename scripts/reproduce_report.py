@@ -16,6 +16,7 @@ import csv
 import datetime
 import json
 import os
+import re
 import platform
 import shutil
 import subprocess
@@ -135,6 +136,48 @@ def top_of(counts):
     return ", ".join(sorted(k for k, v in counts.items() if v == m))
 
 
+def not_computed(res, ref, md):
+    """Say which cells are "-" and why, grouped by reason, and how the data
+    set sizes compare with the thesis's Table 4.3 (its GMM rule is a sample
+    size rule, so smaller sets lose whole GMM columns)."""
+    cells = res.get("cells", [])
+    skipped = [c for c in cells if c.get("status") == "skipped"]
+    if not skipped:
+        return
+    groups = {}
+    for c in skipped:
+        reason = c.get("reason", "not computed")
+        rule = re.search(r"\((skip\.[a-z_.]+ = [^,)]+)", reason)
+        why = rule.group(1) if rule else re.sub(r"^\S+\.h5: ", "", reason)
+        g = groups.setdefault(why, {"classifiers": set(), "units": set(), "n": 0})
+        g["classifiers"].add(CLASSIFIERS.get(c.get("classifier", "?"), c.get("classifier", "?")))
+        g["units"].add(c.get("unit", "?"))
+        g["n"] += 1
+    md.append(f"**Cells not computed** ({len(skipped)} of {len(cells)}, shown as \"-\"):\n")
+    for why, g in sorted(groups.items()):
+        md.append(f"- {g['n']} cells ({', '.join(sorted(g['classifiers']))} on "
+                  f"{', '.join(sorted(g['units'], key=lambda u: (len(u), u)))}): {why}")
+    gmm = [c for c in cells if c.get("classifier") == "gmm"]
+    if gmm and all(c.get("status") == "skipped" for c in gmm):
+        md.append("\nNo GMM cell was computed: the thesis's rule for omitting GMM (too few training samples for "
+                  "D6–D11, too many dimensions for raw data, line 829) is applied as `configs/eval.json` `skip.gmm`, "
+                  "and every data set of this run is below its sample minimum.")
+    n_ours = {}
+    for c in cells:
+        if c.get("status") == "ok":
+            n_ours[c["unit"]] = max(n_ours.get(c["unit"], 0), int(c.get("n", 0)))
+    rows = ref.get("tables", {}).get("4.3", {}).get("rows", [])
+    n_th = {r["name"].replace("_", "").replace("{", "").replace("}", ""): r["values"][0] for r in rows
+            if r.get("values")}
+    both = [u for u in sorted(n_ours, key=lambda u: (len(u), u)) if u in n_th]
+    if both:
+        ratio = [n_ours[u] / float(n_th[u]) for u in both if float(n_th[u]) > 0]
+        md.append("\nBalanced sample sizes, grasp-ml / thesis (Table 4.3): " +
+                  ", ".join(f"{u} {n_ours[u]} / {n_th[u]}" for u in both) +
+                  (f" (grasp-ml has {min(ratio):.2f}–{max(ratio):.2f}× the thesis's samples)." if ratio else "."))
+    md.append("")
+
+
 def section_tables_4_3_to_4_5(out, ref, md):
     d = os.path.join(out, "t4_3-4_5")
     res = load(os.path.join(d, "results.json"))
@@ -144,6 +187,8 @@ def section_tables_4_3_to_4_5(out, ref, md):
     md.append(read(os.path.join(d, "summary.md")))
     md.append("\n<details><summary>Full matrix (Tables 4.4–4.5 layout)</summary>\n\n" + read(os.path.join(d, "matrix.md")) +
               "\n</details>\n")
+    if res:
+        not_computed(res, ref, md)
     md.append(thesis_table(ref, "4.3"))
     md.append("<details><summary>Thesis Tables 4.4–4.5</summary>\n\n" + thesis_table(ref, "4.4") + "\n" +
               thesis_table(ref, "4.5") + "\n</details>\n")
@@ -213,6 +258,27 @@ def curve_section(out, ref, md):
         if by_size:
             md.append("grasp-ml rate by curve unit: " +
                       ", ".join(f"{k}: {100 * sum(v) / len(v):.1f} %" for k, v in by_size.items()) + ".\n")
+        # The thesis's finding (line 968): from 100 samples on, larger training
+        # sets are not significantly better. Pooled counts per size, both classifiers.
+        pooled = {}
+        for c in res["cells"]:
+            m = re.search(r"n=(\d+)", str(c.get("unit", "")))
+            if c.get("status") == "ok" and c.get("n") and m:
+                k = int(m.group(1))
+                pc = pooled.setdefault(k, [0, 0])
+                pc[0] += c["correct"]
+                pc[1] += c["n"]
+        if 100 in pooled and max(pooled) > 100:
+            big = max(pooled)
+            r1, r2 = pooled[100][0] / pooled[100][1], pooled[big][0] / pooled[big][1]
+            (lo1, hi1), (lo2, hi2) = agresti_coull(*pooled[100]), agresti_coull(*pooled[big])
+            overlap = lo1 <= hi2 and lo2 <= hi1
+            md.append(f"With 100 training samples grasp-ml reaches {100 * r1:.1f} % [{100 * lo1:.1f}, {100 * hi1:.1f}], "
+                      f"with {big} {100 * r2:.1f} % [{100 * lo2:.1f}, {100 * hi2:.1f}] (pooled over the classifiers): "
+                      + ("the intervals overlap, so above 100 samples the gain is not significant here either; "
+                         "this **agrees** with the thesis.\n" if overlap else
+                         "the intervals do not overlap, so larger sets still help here; this **disagrees** with the "
+                         "thesis's finding for the cylinder.\n"))
 
 
 def continuous_rates(path):
@@ -325,6 +391,30 @@ def drift_section(out, md):
               "readings (docs/drift.md).\n")
 
 
+def hierarchy_verdict(res, md):
+    """Thesis line 1011: more specific knowledge (root → object → object +
+    grasp) raises the rate, if not strongly. Pooled counts per level."""
+    if not res:
+        return
+    levels = {"root": [0, 0], "object class": [0, 0], "object class + strategy": [0, 0]}
+    for c in res.get("cells", []):
+        if c.get("status") != "ok" or not c.get("n"):
+            continue
+        u = str(c.get("unit", ""))
+        lv = "root" if u.endswith("/root") else "object class + strategy" if "strategy=" in u else "object class"
+        levels[lv][0] += c["correct"]
+        levels[lv][1] += c["n"]
+    if not all(n for _, n in levels.values()):
+        return
+    r = {k: c / n for k, (c, n) in levels.items()}
+    rising = r["root"] <= r["object class"] <= r["object class + strategy"]
+    md.append("Pooled over the nodes of each level, grasp-ml: " +
+              ", ".join(f"{k} {100 * v:.1f} %" for k, v in r.items()) + ". The thesis finds the rate rising with more "
+              "specific knowledge (75.3 → 76.5 → 77.5 %); " +
+              ("so does grasp-ml: this **agrees**.\n" if rising else "grasp-ml's does not rise at every level: "
+               "this **disagrees**.\n"))
+
+
 def gp_section(out, ref, md):
     md.append("## Fig. 5.9: exact GP vs FITC on the recorded pose grid (5.3.2)\n")
     d = os.path.join(out, "fig_5_9")
@@ -338,6 +428,18 @@ def gp_section(out, ref, md):
     if need(os.path.join(d, "gp_eval_hist.png")):
         md.append("\n![Fig. 5.9](fig_5_9/gp_eval_hist.png)\n")
     md.append("The thesis shows this comparison as histograms of prediction errors (Fig. 5.9) without a table.\n")
+    if os.path.exists(os.path.join(d, "gp_eval.csv")):
+        rm = {r["method"]: float(r["rmse"]) for r in csv.DictReader(open(os.path.join(d, "gp_eval.csv")))
+              if r.get("output") == "all_measurements"}
+        if {"exact", "fitc33", "fitc5"} <= set(rm):
+            order = rm["exact"] <= rm["fitc33"] <= rm["fitc5"]
+            md.append(f"RMSE over the joint outputs: exact {rm['exact']:.3f}, FITC 33 % {rm['fitc33']:.3f}, FITC 5 % "
+                      f"{rm['fitc5']:.3f} rad. In the thesis the approximations lose accuracy as the inducing set "
+                      "shrinks (exact best, FITC with few inducing points worst); here "
+                      + ("the same order holds: this **agrees**.\n" if order else
+                         "that order does not hold everywhere: this **disagrees**"
+                         + (" (FITC 33 % is slightly better than the exact GP; with one optimiser run of at most 40 "
+                            "evaluations per GP, neither fit need have converged)" if rm["fitc33"] < rm["exact"] else "") + ".\n"))
 
 
 def plan_section(out, ref, md):
@@ -460,8 +562,9 @@ def main():
                    "moments + joints; each object left out in turn, trained on the others")
     matrix_section(out, ref, md, "4.8", "t4_8", "train on one object (cylinder), test on the others",
                    "moments + joints")
-    matrix_section(out, ref, md, "4.9", "t4_9", "knowledge hierarchy (root → object class → class + strategy)",
-                   "AdaBoost, moments + joints; one classifier per node")
+    res49 = matrix_section(out, ref, md, "4.9", "t4_9", "knowledge hierarchy (root → object class → class + strategy)",
+                           "AdaBoost, moments + joints; one classifier per node")
+    hierarchy_verdict(res49, md)
     matrix_section(out, ref, md, "4.10", "t4_10", "trained on primitive shapes, tested on natural objects",
                    "moments + joints; trained on box, cylinder and sphere, tested on the bottle and the sauce bottle")
     continuous_section(out, ref, md)
