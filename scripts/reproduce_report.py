@@ -136,6 +136,19 @@ def top_of(counts):
     return ", ".join(sorted(k for k, v in counts.items() if v == m))
 
 
+def pooled_counts(cells, key):
+    """{key(cell): [correct, tested]} over the computed cells; key returning
+    None leaves a cell out."""
+    pooled = {}
+    for c in cells:
+        k = key(c) if c.get("status") == "ok" and c.get("n") else None
+        if k is not None:
+            pc = pooled.setdefault(k, [0, 0])
+            pc[0] += c["correct"]
+            pc[1] += c["n"]
+    return pooled
+
+
 def not_computed(res, ref, md):
     """Say which cells are "-" and why, grouped by reason, and how the data
     set sizes compare with the thesis's Table 4.3 (its GMM rule is a sample
@@ -260,14 +273,10 @@ def curve_section(out, ref, md):
                       ", ".join(f"{k}: {100 * sum(v) / len(v):.1f} %" for k, v in by_size.items()) + ".\n")
         # The thesis's finding (line 968): from 100 samples on, larger training
         # sets are not significantly better. Pooled counts per size, both classifiers.
-        pooled = {}
-        for c in res["cells"]:
+        def size_of(c):
             m = re.search(r"n=(\d+)", str(c.get("unit", "")))
-            if c.get("status") == "ok" and c.get("n") and m:
-                k = int(m.group(1))
-                pc = pooled.setdefault(k, [0, 0])
-                pc[0] += c["correct"]
-                pc[1] += c["n"]
+            return int(m.group(1)) if m else None
+        pooled = pooled_counts(res["cells"], size_of)
         if 100 in pooled and max(pooled) > 100:
             big = max(pooled)
             r1, r2 = pooled[100][0] / pooled[100][1], pooled[big][0] / pooled[big][1]
@@ -396,17 +405,14 @@ def hierarchy_verdict(res, md):
     grasp) raises the rate, if not strongly. Pooled counts per level."""
     if not res:
         return
-    levels = {"root": [0, 0], "object class": [0, 0], "object class + strategy": [0, 0]}
-    for c in res.get("cells", []):
-        if c.get("status") != "ok" or not c.get("n"):
-            continue
+    def level_of(c):
         u = str(c.get("unit", ""))
-        lv = "root" if u.endswith("/root") else "object class + strategy" if "strategy=" in u else "object class"
-        levels[lv][0] += c["correct"]
-        levels[lv][1] += c["n"]
-    if not all(n for _, n in levels.values()):
+        return "root" if u.endswith("/root") else "object class + strategy" if "strategy=" in u else "object class"
+    levels = pooled_counts(res.get("cells", []), level_of)
+    order = ["root", "object class", "object class + strategy"]
+    if not all(levels.get(k) for k in order):
         return
-    r = {k: c / n for k, (c, n) in levels.items()}
+    r = {k: levels[k][0] / levels[k][1] for k in order}
     rising = r["root"] <= r["object class"] <= r["object class + strategy"]
     md.append("Pooled over the nodes of each level, grasp-ml: " +
               ", ".join(f"{k} {100 * v:.1f} %" for k, v in r.items()) + ". The thesis finds the rate rising with more "
@@ -418,6 +424,7 @@ def hierarchy_verdict(res, md):
 def gp_section(out, ref, md):
     md.append("## Fig. 5.9: exact GP vs FITC on the recorded pose grid (5.3.2)\n")
     d = os.path.join(out, "fig_5_9")
+    rows = []
     if need(os.path.join(d, "gp_eval.csv")):
         rows = list(csv.DictReader(open(os.path.join(d, "gp_eval.csv"))))
         if rows:
@@ -428,18 +435,16 @@ def gp_section(out, ref, md):
     if need(os.path.join(d, "gp_eval_hist.png")):
         md.append("\n![Fig. 5.9](fig_5_9/gp_eval_hist.png)\n")
     md.append("The thesis shows this comparison as histograms of prediction errors (Fig. 5.9) without a table.\n")
-    if os.path.exists(os.path.join(d, "gp_eval.csv")):
-        rm = {r["method"]: float(r["rmse"]) for r in csv.DictReader(open(os.path.join(d, "gp_eval.csv")))
-              if r.get("output") == "all_measurements"}
-        if {"exact", "fitc33", "fitc5"} <= set(rm):
-            order = rm["exact"] <= rm["fitc33"] <= rm["fitc5"]
-            md.append(f"RMSE over the joint outputs: exact {rm['exact']:.3f}, FITC 33 % {rm['fitc33']:.3f}, FITC 5 % "
-                      f"{rm['fitc5']:.3f} rad. In the thesis the approximations lose accuracy as the inducing set "
-                      "shrinks (exact best, FITC with few inducing points worst); here "
-                      + ("the same order holds: this **agrees**.\n" if order else
-                         "that order does not hold everywhere: this **disagrees**"
-                         + (" (FITC 33 % is slightly better than the exact GP; with one optimiser run of at most 40 "
-                            "evaluations per GP, neither fit need have converged)" if rm["fitc33"] < rm["exact"] else "") + ".\n"))
+    rm = {r["method"]: float(r["rmse"]) for r in rows if r.get("output") == "all_measurements"}
+    if {"exact", "fitc33", "fitc5"} <= set(rm):
+        order = rm["exact"] <= rm["fitc33"] <= rm["fitc5"]
+        md.append(f"RMSE over the joint outputs: exact {rm['exact']:.3f}, FITC 33 % {rm['fitc33']:.3f}, FITC 5 % "
+                  f"{rm['fitc5']:.3f} rad. In the thesis the approximations lose accuracy as the inducing set "
+                  "shrinks (exact best, FITC with few inducing points worst); here "
+                  + ("the same order holds: this **agrees**.\n" if order else
+                     "that order does not hold everywhere: this **disagrees**"
+                     + (" (FITC 33 % is slightly better than the exact GP; with one optimiser run of at most 40 "
+                        "evaluations per GP, neither fit need have converged)" if rm["fitc33"] < rm["exact"] else "") + ".\n"))
 
 
 def plan_section(out, ref, md):
