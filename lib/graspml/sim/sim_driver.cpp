@@ -12,6 +12,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "graspml/sim/collision_prefilter.hpp"
 #include "graspml/sim/sim_hands.hpp"
 #include "graspml/util/config.hpp"
 #include "graspml/util/error.hpp"
@@ -36,6 +37,7 @@ void install_mujoco_handlers() {
   std::call_once(once, [] {
     mju_user_warning = quiet_warning;
     mju_user_error = throwing_error;
+    set_collision_prefilter(true);
   });
 }
 

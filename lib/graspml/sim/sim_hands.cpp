@@ -89,6 +89,13 @@ HandLayout build_pjg(const json& h, const std::string& strategy, int condim) {
   a << "<position name=\"a_grip\" joint=\"j_left\" kp=\"" << 2 * kp
     << "\" forcelimited=\"true\" forcerange=\"-10 10\"/>\n";
   L.equality_xml = "<joint joint1=\"j_right\" joint2=\"j_left\" polycoef=\"0 1 0 0 0\"/>\n";
+  // The joint range stops each pad 2 mm short of the centre, so the two
+  // fingers can never touch; yet their bounding spheres overlap in most
+  // grasps, and MuJoCo then tested all 87 x 87 geom pairs between them on
+  // every step (two thirds of a box grasp's collision time). Excluding the pair
+  // changes no contact (test SimPjg.FasterCollisionKeepsTheSameBits).
+  if (h.value("exclude_finger_pair", true))
+    L.contact_xml = "<exclude body1=\"finger_left\" body2=\"finger_right\"/>\n";
   L.closing.push_back({"a_grip", "j_left", 0.0, open / 2, 0.1, 2.0});
   L.body_xml = b.str();
   L.actuator_xml = a.str();

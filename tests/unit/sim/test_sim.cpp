@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <tuple>
 
+#include "graspml/sim/collision_prefilter.hpp"
 #include "graspml/sim/sim_driver.hpp"
 #include "graspml/util/error.hpp"
 
@@ -321,4 +322,61 @@ TEST(Sim3f, LazyTouchEqualsTouchOnEveryStep) {
   o.seed = 4;
   o.sets = {"hand.proximal_sensors=true"};
   expect_lazy_touch_equals_every_step(o, 2);
+}
+
+// Two collision speed-ups that must not change a bit (docs/record.md,
+// benchmark): the parallel jaw's finger pair excluded from collision
+// (hand.exclude_finger_pair) and the sphere–cylinder prefilter in front of
+// MuJoCo's convex collider (collision_prefilter.hpp). The same trials without
+// them must give the same sequences, force images and motion.
+struct PrefilterOff {
+  PrefilterOff() { sim::set_collision_prefilter(false); }
+  ~PrefilterOff() { sim::set_collision_prefilter(true); }
+};
+
+void expect_same_bits_without_speedups(sim::SimOptions o, std::size_t grasps, const std::string& plain_set) {
+  sim::SimDriver fast(o);
+  if (!plain_set.empty()) o.sets.push_back(plain_set);
+  sim::SimDriver plain(o);
+  ASSERT_TRUE(sim::collision_prefilter_enabled());
+  std::vector<sim::TrialParams> params;
+  std::vector<sim::TrialOutcome> a, b;
+  for (std::size_t i = 0; i < grasps; ++i) {
+    params.push_back(fast.sample(i));
+    a.push_back(fast.run(i, params.back()));
+  }
+  {
+    PrefilterOff off;
+    for (std::size_t i = 0; i < grasps; ++i) b.push_back(plain.run(i, params[i]));
+  }
+  double loaded = 0;
+  for (std::size_t i = 0; i < grasps; ++i) {
+    ASSERT_EQ(a[i].result.status, hw::GraspStatus::Recorded) << a[i].result.error;
+    ASSERT_EQ(b[i].result.status, hw::GraspStatus::Recorded) << b[i].result.error;
+    EXPECT_TRUE(a[i].result.sequence == b[i].result.sequence) << "grasp " << i;
+    EXPECT_EQ(a[i].force_image, b[i].force_image) << "grasp " << i;
+    EXPECT_EQ(a[i].shift, b[i].shift) << "grasp " << i;
+    EXPECT_EQ(a[i].rotation_deg, b[i].rotation_deg) << "grasp " << i;
+    for (const auto& pad : a[i].force_image)
+      for (double f : pad) loaded += f;
+  }
+  EXPECT_GT(loaded, 0.0) << "no taxel was loaded: the comparison would be vacuous";
+}
+
+TEST(SimPjg, FasterCollisionKeepsTheSameBits) {
+  sim::SimOptions o = box_options();
+  o.object = "cylinder";  // sphere taxels against a cylinder: the prefiltered pair
+  o.seed = 9;
+  o.sets = {"protocol.rotate_time=0.15"};  // the rotations, at half the time
+  expect_same_bits_without_speedups(o, 3, "hand.exclude_finger_pair=false");
+}
+
+TEST(Sim3f, FasterCollisionKeepsTheSameBits) {
+  sim::SimOptions o;
+  o.hand = "3f";
+  o.object = "bottle";
+  o.strategy = "side";
+  o.seed = 4;
+  o.sets = {"protocol.rotate_axes=[]"};
+  expect_same_bits_without_speedups(o, 2, "");
 }
