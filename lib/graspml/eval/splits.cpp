@@ -52,6 +52,18 @@ std::vector<std::size_t> balanced_sample(const std::vector<int>& y, const std::v
 std::vector<int> stratified_kfold(const std::vector<int>& y, const std::vector<std::size_t>& rows, int k,
                                   std::uint64_t seed, const std::string& where) {
   if (k < 2) throw UsageError("cross-validation needs at least 2 folds, got " + std::to_string(k));
+  // Name the scarcer class (and suggest a fold count it allows) before any
+  // shuffling, so the message holds whichever class is short.
+  std::size_t count[2] = {0, 0};
+  for (std::size_t r : rows)
+    if (y[r] == 0 || y[r] == 1) ++count[y[r]];
+  const int scarce = count[1] < count[0] ? 1 : 0;
+  if (count[scarce] < static_cast<std::size_t>(k))
+    throw DataError(where, std::to_string(k) + "-fold cross-validation needs at least " + std::to_string(k) + " " +
+                               class_word(scarce) + " samples, found " + std::to_string(count[scarce]) +
+                               " (after balancing; " + std::to_string(count[1 - scarce]) + " " +
+                               class_word(1 - scarce) + "); use --folds " +
+                               std::to_string(std::max<std::size_t>(count[scarce], 2)) + " or fewer, or more data");
   std::vector<int> fold(rows.size(), 0);
   util::Rng rng(seed);
   int next = 0;
@@ -59,11 +71,6 @@ std::vector<int> stratified_kfold(const std::vector<int>& y, const std::vector<s
     std::vector<std::size_t> pos;  // positions into rows
     for (std::size_t i = 0; i < rows.size(); ++i)
       if (y[rows[i]] == cls) pos.push_back(i);
-    if (pos.size() < static_cast<std::size_t>(k))
-      throw DataError(where, std::to_string(k) + "-fold cross-validation needs at least " + std::to_string(k) + " " +
-                                 class_word(cls) + " samples, found " + std::to_string(pos.size()) +
-                                 " (after balancing); use --folds " + std::to_string(std::max<std::size_t>(pos.size(), 2)) +
-                                 " or fewer, or more data");
     rng.shuffle(pos);
     for (std::size_t i : pos) {
       fold[i] = next;

@@ -106,6 +106,26 @@ TEST(KFold, FewerSamplesOfAClassThanFoldsIsAClearError) {
   EXPECT_NO_THROW(stratified_kfold(y, iota_rows(9), 3, 1, "x"));
 }
 
+// Whichever class is short is the one named, with a fold count it allows.
+TEST(KFold, TheScarcerClassIsNamed) {
+  auto message = [](const std::vector<int>& y, int k) {
+    try {
+      stratified_kfold(y, iota_rows(y.size()), k, 1, "s.h5");
+    } catch (const DataError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // 2 stable, 6 unstable: stable is short although unstable is checked first.
+  std::string m = message({0, 0, 0, 1, 0, 0, 1, 0}, 4);
+  EXPECT_NE(m.find("at least 4 stable samples, found 2 (after balancing; 6 unstable); use --folds 2 or fewer"),
+            std::string::npos) << m;
+  // Both short: the fewer one decides the fold count suggested.
+  m = message({0, 0, 0, 1, 1}, 5);
+  EXPECT_NE(m.find("at least 5 stable samples, found 2 (after balancing; 3 unstable); use --folds 2"),
+            std::string::npos) << m;
+}
+
 TEST(Groups, ValuesAndRows) {
   const std::vector<std::string> g = {"b", "a", "b", "c", "a"};
   EXPECT_EQ(group_values(g, iota_rows(5)), (std::vector<std::string>{"a", "b", "c"}));
