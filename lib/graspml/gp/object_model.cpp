@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <chrono>
+#include <exception>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -14,6 +15,7 @@
 #include "graspml/gp/optimize.hpp"
 #include "graspml/util/atomic_file.hpp"
 #include "graspml/util/error.hpp"
+#include "graspml/util/parallel.hpp"
 #include "graspml/util/rng.hpp"
 #include "graspml/version.hpp"
 
@@ -164,36 +166,64 @@ ObjectModel ObjectModel::fit(const GridData& data, const ObjectModelOptions& opt
   if (data.stability.size() > 0) outputs.emplace_back(data.stability_name, data.stability);
   impl->has_stability = data.stability.size() > 0;
 
+  // The outputs are independent GPs on the same inputs, each with its own
+  // seed stream, so they are fitted in parallel (opt.threads) and assembled
+  // in output order: the model, its report and any error are the same for
+  // every thread count.
+  for (const auto& [name, y] : outputs) check_output(y, name, data.source);
+  struct Fitted {
+    std::optional<Impl::Channel> channel;
+    OptimizeReport report;
+    double seconds = 0;
+    std::exception_ptr error;
+  };
+  std::vector<Fitted> fitted(outputs.size());
+  util::parallel_for(
+      outputs.size(),
+      [&](std::size_t o) {
+        Fitted& f = fitted[o];
+        try {
+          const auto& [name, y] = outputs[o];
+          const auto t0 = std::chrono::steady_clock::now();
+          Impl::Channel ch{name, y.mean(), std::sqrt((y.array() - y.mean()).square().mean()), y.minCoeff(),
+                           y.maxCoeff(), GaussianProcess(make_covariance(opt.covariance, 4), inf)};
+          const VectorXd ys = (y.array() - ch.y_mean) / ch.y_sd;
+          // start: unit length-scales and signal, noise sd 0.1 of the output's sd, mean 0
+          VectorXd theta = ch.gp.hyperparameters();
+          theta.setZero();
+          theta(theta.size() - 2) = std::log(0.1);
+          ch.gp.set_hyperparameters(theta);
+          OptimizeOptions oo;
+          oo.restarts = opt.restarts;
+          oo.max_evaluations = opt.max_evaluations;
+          oo.seed = util::Rng::stream(opt.seed, o)();
+          if (!sub.empty()) {
+            MatrixXd Fs(static_cast<Eigen::Index>(sub.size()), F.cols());
+            VectorXd yss(static_cast<Eigen::Index>(sub.size()));
+            for (std::size_t i = 0; i < sub.size(); ++i) {
+              Fs.row(static_cast<Eigen::Index>(i)) = F.row(sub[i]);
+              yss(static_cast<Eigen::Index>(i)) = ys(sub[i]);
+            }
+            f.report = optimize_hyperparameters(ch.gp, Fs, yss, U, oo, step_where(name, "hyperparameter optimisation"));
+          } else {
+            f.report = optimize_hyperparameters(ch.gp, F, ys, U, oo, step_where(name, "hyperparameter optimisation"));
+          }
+          if (f.report.converged || !opt.require_convergence) ch.gp.condition(F, ys, U, step_where(name, "conditioning"));
+          f.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          f.channel.emplace(std::move(ch));
+        } catch (...) {
+          f.error = std::current_exception();
+        }
+      },
+      opt.threads);
+
   nlohmann::json fit_outputs = nlohmann::json::array();
   nlohmann::json warnings = nlohmann::json::array();
   for (std::size_t o = 0; o < outputs.size(); ++o) {
-    const auto& [name, y] = outputs[o];
-    check_output(y, name, data.source);
-    const auto t0 = std::chrono::steady_clock::now();
-    Impl::Channel ch{name, y.mean(), std::sqrt((y.array() - y.mean()).square().mean()), y.minCoeff(), y.maxCoeff(),
-                     GaussianProcess(make_covariance(opt.covariance, 4), inf)};
-    const VectorXd ys = (y.array() - ch.y_mean) / ch.y_sd;
-    // start: unit length-scales and signal, noise sd 0.1 of the output's sd, mean 0
-    VectorXd theta = ch.gp.hyperparameters();
-    theta.setZero();
-    theta(theta.size() - 2) = std::log(0.1);
-    ch.gp.set_hyperparameters(theta);
-    OptimizeOptions oo;
-    oo.restarts = opt.restarts;
-    oo.max_evaluations = opt.max_evaluations;
-    oo.seed = util::Rng::stream(opt.seed, o)();
-    OptimizeReport rep;
-    if (!sub.empty()) {
-      MatrixXd Fs(static_cast<Eigen::Index>(sub.size()), F.cols());
-      VectorXd yss(static_cast<Eigen::Index>(sub.size()));
-      for (std::size_t i = 0; i < sub.size(); ++i) {
-        Fs.row(static_cast<Eigen::Index>(i)) = F.row(sub[i]);
-        yss(static_cast<Eigen::Index>(i)) = ys(sub[i]);
-      }
-      rep = optimize_hyperparameters(ch.gp, Fs, yss, U, oo, step_where(name, "hyperparameter optimisation"));
-    } else {
-      rep = optimize_hyperparameters(ch.gp, F, ys, U, oo, step_where(name, "hyperparameter optimisation"));
-    }
+    Fitted& f = fitted[o];
+    const std::string& name = outputs[o].first;
+    if (f.error) std::rethrow_exception(f.error);
+    const OptimizeReport& rep = f.report;
     if (!rep.converged) {
       const std::string msg = step_where(name, "hyperparameter optimisation") + ": the optimiser did not converge (" +
                               rep.stop_reason + " after " + std::to_string(rep.evaluations) + " evaluations in " +
@@ -201,8 +231,6 @@ ObjectModel ObjectModel::fit(const GridData& data, const ObjectModelOptions& opt
       if (opt.require_convergence) throw DataError(data.source, msg);
       warnings.push_back(msg);
     }
-    ch.gp.condition(F, ys, U, step_where(name, "conditioning"));
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     fit_outputs.push_back({{"output", name},
                            {"log_marginal_likelihood", rep.lml},
                            {"evaluations", rep.evaluations},
@@ -211,8 +239,8 @@ ObjectModel ObjectModel::fit(const GridData& data, const ObjectModelOptions& opt
                            {"converged", rep.converged},
                            {"stop_reason", rep.stop_reason},
                            {"hyperparameter_points", sub.empty() ? n : static_cast<Eigen::Index>(sub.size())},
-                           {"seconds", secs}});
-    impl->channels.push_back(std::move(ch));
+                           {"seconds", f.seconds}});
+    impl->channels.push_back(std::move(*f.channel));
   }
   impl->fit = {{"outputs", fit_outputs}, {"warnings", warnings}};
   impl->options = {{"covariance", opt.covariance},

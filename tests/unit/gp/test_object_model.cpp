@@ -119,6 +119,33 @@ TEST(GpObjectModel, SaveLoadPredictsEqually) {
   std::filesystem::remove(path);
 }
 
+// The outputs are fitted in parallel (ObjectModel::fit); the model must not
+// depend on the thread count: same hyperparameters, same report, same bits.
+TEST(GpObjectModel, FitIsTheSameOnEveryThreadCount) {
+  ObjectModelOptions o = quick_options();
+  o.threads = 1;
+  const ObjectModel one = ObjectModel::fit(small_grid(), o);
+  o.threads = 3;
+  const ObjectModel three = ObjectModel::fit(small_grid(), o);
+  const MatrixXd poses = make_synthetic_grid(9, 0.0, 5, 4, 7).poses;
+  MatrixXd m1, v1, m3, v3;
+  one.predict(poses, &m1, &v1, 1);
+  three.predict(poses, &m3, &v3, 1);
+  EXPECT_EQ(m1, m3);
+  EXPECT_EQ(v1, v3);
+  EXPECT_EQ(one.predict_stability(poses, 1), three.predict_stability(poses, 1));
+  auto without_seconds = [](nlohmann::json r) {
+    for (auto& out : r["outputs"]) out.erase("seconds");
+    return r;
+  };
+  ASSERT_EQ(one.fit_report()["outputs"].size(), 4u);
+  EXPECT_EQ(without_seconds(one.fit_report()), without_seconds(three.fit_report()));
+  // The outputs differ from each other (each has its own data and seed), so
+  // a mix-up between outputs would show.
+  EXPECT_NE(one.fit_report()["outputs"][0]["log_marginal_likelihood"],
+            one.fit_report()["outputs"][1]["log_marginal_likelihood"]);
+}
+
 TEST(GpObjectModel, ExactModelRoundTripsByReconditioning) {
   ObjectModelOptions o = quick_options();
   o.inference = "exact";
