@@ -4,7 +4,10 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include "graspml/sim/collision_prefilter.hpp"
 #include "graspml/sim/sim_driver.hpp"
@@ -18,13 +21,21 @@ struct ConfigDir {
   ConfigDir() { setenv("GRASPML_CONFIG_DIR", GRASPML_SOURCE_DIR "/configs", 1); }
 } config_dir_once;
 
-sim::SimOptions box_options() {
+/// Options for `hand` grasping `object` by `strategy`, with --set overrides.
+sim::SimOptions trial_options(const std::string& hand, const std::string& object, const std::string& strategy,
+                              std::uint64_t seed, std::vector<std::string> sets = {}) {
   sim::SimOptions o;
-  o.hand = "pjg";
-  o.object = "box";
-  o.strategy = "side";
+  o.hand = hand;
+  o.object = object;
+  o.strategy = strategy;
+  o.seed = seed;
+  o.sets = std::move(sets);
+  return o;
+}
+
+sim::SimOptions box_options() {
+  sim::SimOptions o = trial_options("pjg", "box", "side", 3);
   o.n = 4;
-  o.seed = 3;
   return o;
 }
 
@@ -190,12 +201,7 @@ TEST(SimPjg, GridCoversThePoseGrid) {
 }
 
 TEST(Sim3f, RecordsSevenJointsAndThreeDistalPads) {
-  sim::SimOptions o;
-  o.hand = "3f";
-  o.object = "cylinder";
-  o.strategy = "side";
-  o.seed = 2;
-  o.sets = {"protocol.rotate_axes=[]"};
+  sim::SimOptions o = trial_options("3f", "cylinder", "side", 2, {"protocol.rotate_axes=[]"});
   sim::SimDriver d(o);
   ASSERT_EQ(d.hand().name, "sim_3f");
   ASSERT_EQ(d.hand().sensors.size(), 3u);
@@ -274,12 +280,8 @@ TEST(Sim3f, TopGraspIsRaisedUntilTheFingertipsClearTheTable) {
   // 0.006 m, below the 1 cm clearance, so G is raised to 0.0442 m; the box
   // (10 cm) is not raised.
   for (auto [object, z, raised] : {std::tuple{"sphere", 0.01 + 0.03423, 0.00423}, std::tuple{"box", 0.07, 0.0}}) {
-    sim::SimOptions o;
-    o.hand = "3f";
-    o.object = object;
-    o.strategy = "top";
-    o.seed = 1;
-    o.sets = {"strategies.top.offset_sigma=[0,0,0]", "strategies.top.tilt_sigma_deg=0"};
+    sim::SimOptions o =
+        trial_options("3f", object, "top", 1, {"strategies.top.offset_sigma=[0,0,0]", "strategies.top.tilt_sigma_deg=0"});
     sim::SimDriver d(o);
     for (std::size_t i = 0; i < 3; ++i) {
       auto p = d.sample(i);
@@ -315,12 +317,7 @@ void expect_lazy_touch_equals_every_step(sim::SimOptions o, std::size_t grasps) 
 TEST(SimPjg, LazyTouchEqualsTouchOnEveryStep) { expect_lazy_touch_equals_every_step(box_options(), 3); }
 
 TEST(Sim3f, LazyTouchEqualsTouchOnEveryStep) {
-  sim::SimOptions o;
-  o.hand = "3f";
-  o.object = "bottle";
-  o.strategy = "spherical";
-  o.seed = 4;
-  o.sets = {"hand.proximal_sensors=true"};
+  sim::SimOptions o = trial_options("3f", "bottle", "spherical", 4, {"hand.proximal_sensors=true"});
   expect_lazy_touch_equals_every_step(o, 2);
 }
 
@@ -364,19 +361,13 @@ void expect_same_bits_without_speedups(sim::SimOptions o, std::size_t grasps, co
 }
 
 TEST(SimPjg, FasterCollisionKeepsTheSameBits) {
-  sim::SimOptions o = box_options();
-  o.object = "cylinder";  // sphere taxels against a cylinder: the prefiltered pair
-  o.seed = 9;
-  o.sets = {"protocol.rotate_time=0.15"};  // the rotations, at half the time
+  // Sphere taxels against a cylinder (the prefiltered pair), with the
+  // rotations at half their time.
+  sim::SimOptions o = trial_options("pjg", "cylinder", "side", 9, {"protocol.rotate_time=0.15"});
   expect_same_bits_without_speedups(o, 3, "hand.exclude_finger_pair=false");
 }
 
 TEST(Sim3f, FasterCollisionKeepsTheSameBits) {
-  sim::SimOptions o;
-  o.hand = "3f";
-  o.object = "bottle";
-  o.strategy = "side";
-  o.seed = 4;
-  o.sets = {"protocol.rotate_axes=[]"};
+  sim::SimOptions o = trial_options("3f", "bottle", "side", 4, {"protocol.rotate_axes=[]"});
   expect_same_bits_without_speedups(o, 2, "");
 }
