@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Simulated grasps: CPU seconds per grasp for each hand and object (side
 grasps, default parameters, one thread, so the figure is one core's
-capacity), and optionally one whole data set recorded on all cores, timed by
+capacity; it includes the process start-up, ≈ 0.25 s, so use --n 40 or
+more), and optionally one whole data set recorded on all cores, timed by
 the wall clock (issue 3's goal: 5,000 parallel-jaw grasps in under 10 min
 on 2 cores).
 
