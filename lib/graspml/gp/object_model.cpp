@@ -2,8 +2,8 @@
 
 #include <Eigen/Dense>
 #include <chrono>
-#include <exception>
 #include <cmath>
+#include <exception>
 #include <fstream>
 #include <map>
 #include <numbers>

@@ -3,7 +3,6 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <mutex>
 
@@ -17,7 +16,6 @@ constexpr double kSlack = 1e-4;
 
 std::mutex table_mutex;
 mjfCollision mujoco_sphere_cylinder = nullptr;  // MuJoCo's own entry, kept to call and to restore
-std::atomic<bool> enabled_flag{false};
 
 int prefiltered_sphere_cylinder(const mjModel* m, const mjData* d, mjContact* con, int g1, int g2, mjtNum margin) {
   // mj_collideGeoms orders a pair by geom type (sphere before cylinder); be
@@ -50,9 +48,11 @@ void set_collision_prefilter(bool enabled) {
   std::lock_guard<std::mutex> lock(table_mutex);
   if (!mujoco_sphere_cylinder) mujoco_sphere_cylinder = mjCOLLISIONFUNC[mjGEOM_SPHERE][mjGEOM_CYLINDER];
   mjCOLLISIONFUNC[mjGEOM_SPHERE][mjGEOM_CYLINDER] = enabled ? prefiltered_sphere_cylinder : mujoco_sphere_cylinder;
-  enabled_flag = enabled;
 }
 
-bool collision_prefilter_enabled() { return enabled_flag; }
+bool collision_prefilter_enabled() {
+  std::lock_guard<std::mutex> lock(table_mutex);
+  return mjCOLLISIONFUNC[mjGEOM_SPHERE][mjGEOM_CYLINDER] == prefiltered_sphere_cylinder;
+}
 
 }  // namespace graspml::sim
